@@ -1,0 +1,38 @@
+"""Progress bars and logging shared by the stages.
+
+Stages call :func:`progress` around their loops (order sweep, D-K iterations, ILC trials);
+the command line decides whether anything is shown (``--quiet``) and where logs go.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+from typing import Iterable, TypeVar
+
+from tqdm import tqdm
+
+__all__ = ["progress", "set_quiet", "is_quiet", "get_logger"]
+
+_T = TypeVar("_T")
+_state = {"quiet": not sys.stderr.isatty()}
+
+
+def set_quiet(quiet: bool) -> None:
+    """Show (False) or hide (True) progress bars for the rest of the process."""
+    _state["quiet"] = bool(quiet)
+
+
+def is_quiet() -> bool:
+    return _state["quiet"]
+
+
+def progress(iterable: Iterable[_T] | None = None, *, total: int | None = None, desc: str = "", unit: str = "it"):
+    """A tqdm bar on stderr, silent when :func:`set_quiet` was set or stderr is not a terminal."""
+    return tqdm(iterable, total=total, desc=desc, unit=unit, file=sys.stderr, disable=_state["quiet"],
+                leave=False, dynamic_ncols=True)
+
+
+def get_logger(name: str) -> logging.Logger:
+    """The logger of a toolkit module; the command line attaches the handlers."""
+    return logging.getLogger(f"ilc.{name}")

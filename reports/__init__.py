@@ -1,0 +1,3 @@
+"""Figures, HTML and PDF reports built from stage artifacts."""
+
+__all__: list[str] = []

@@ -1,0 +1,109 @@
+import json
+
+import control
+import numpy as np
+import pytest
+
+from ilcbase.artifacts import (
+    atomic_write,
+    decode_array,
+    decode_system,
+    encode_array,
+    encode_system,
+    read_artifact,
+    read_system,
+    sha256_file,
+    write_artifact,
+)
+from ilcbase.errors import ArtifactError, ModelError
+
+
+def test_round_trip_payload_arrays_and_provenance(tmp_path):
+    rng = np.random.default_rng(0)
+    long = rng.standard_normal(10_000)
+    source = tmp_path / "input.csv"
+    source.write_text("t,r,u,y\n0,0,0,0\n")
+    path = write_artifact(
+        tmp_path / "plant.json", "plant", {"fit": np.float64(95.25), "orders": (3, 4)},
+        arrays={"y": long}, inputs={"estimation": source}, config={"orders": "3:15"},
+    )
+    art = read_artifact(path, "plant")
+    assert art.payload == {"fit": 95.25, "orders": [3, 4]}
+    np.testing.assert_array_equal(art.array("y"), long)
+    assert art.provenance["inputs"]["estimation"]["sha256"] == sha256_file(source)
+    assert art.provenance["config"] == {"orders": "3:15"}
+    assert art.provenance["versions"]["control"] == control.__version__
+    assert "created" in art.provenance
+
+
+def test_kind_mismatch_names_file_and_kinds(tmp_path):
+    path = write_artifact(tmp_path / "c.json", "controller", {})
+    with pytest.raises(ArtifactError, match=r"c\.json.*holds a 'controller'; expected 'plant'"):
+        read_artifact(path, "plant")
+
+
+def test_missing_and_corrupt_files(tmp_path):
+    with pytest.raises(ArtifactError, match="nope.json': file not found"):
+        read_artifact(tmp_path / "nope.json")
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    with pytest.raises(ArtifactError, match=r"not valid JSON .* line 1"):
+        read_artifact(bad)
+    bad.write_text(json.dumps({"hello": 1}))
+    with pytest.raises(ArtifactError, match="not a toolkit artifact"):
+        read_artifact(bad)
+
+
+def test_tampered_array_file_is_detected(tmp_path):
+    path = write_artifact(tmp_path / "a.json", "trials", {}, arrays={"e": np.arange(5.0)})
+    np.savez_compressed(tmp_path / "a.npz", e=np.arange(6.0))
+    with pytest.raises(ArtifactError, match="does not match the recorded sha256"):
+        read_artifact(path)
+
+
+def test_atomic_write_keeps_old_content_when_writer_fails(tmp_path):
+    target = tmp_path / "out.json"
+    target.write_text("old")
+    with pytest.raises(RuntimeError):
+        with atomic_write(target) as handle:
+            handle.write("half")
+            raise RuntimeError("stage failed")
+    assert target.read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["out.json"]
+
+
+@pytest.mark.parametrize(
+    "sys",
+    [
+        control.tf([8.728e-4, -5.83e-3, 74.27, 2260], [1, 64.89, 574, 412.9]),
+        control.tf([[[1.0], [2.0, 1.0]]], [[[1.0, 0.3], [1.0, 2.0, 5.0]]], 0.004),
+        control.ss([[0.0, 1.0], [-2.0, -0.1]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.5]]),
+        control.ss(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), [[1.0, -3.0]], True),
+    ],
+)
+def test_system_encoding_is_exact(sys):
+    back = decode_system(json.loads(json.dumps(encode_system(sys))))
+    assert type(back) is type(sys)
+    assert back.dt == sys.dt
+    if isinstance(sys, control.StateSpace):
+        for name in "ABCD":
+            np.testing.assert_array_equal(getattr(back, name), getattr(sys, name))
+    else:
+        for i in range(sys.noutputs):
+            for j in range(sys.ninputs):
+                np.testing.assert_array_equal(back.num[i][j], sys.num[i][j])
+                np.testing.assert_array_equal(back.den[i][j], sys.den[i][j])
+
+
+def test_complex_array_encoding_is_exact():
+    a = np.array([[1 + 2j, np.pi - 1e-300j]])
+    np.testing.assert_array_equal(decode_array(json.loads(json.dumps(encode_array(a)))), a)
+
+
+def test_read_system_errors_name_the_field(tmp_path):
+    path = write_artifact(tmp_path / "p.json", "plant", {"fit": 1.0})
+    with pytest.raises(ArtifactError, match="no system under 'system'"):
+        read_system(path)
+    path = write_artifact(tmp_path / "q.json", "plant", {"system": {"form": "zpk"}})
+    with pytest.raises(ModelError, match="field 'system'.*form 'tf' or 'ss'"):
+        read_system(path)
