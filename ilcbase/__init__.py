@@ -22,7 +22,7 @@ from .artifacts import (
     decode_array,
 )
 from .lti import as_lti, as_statespace, check_siso, freqresp, is_stable, poles, sample_time
-from .progress import progress, set_quiet, get_logger
+from .progress import progress, status, set_quiet, get_logger
 
 __all__ = [
     "ToolkitError",
@@ -50,6 +50,7 @@ __all__ = [
     "poles",
     "sample_time",
     "progress",
+    "status",
     "set_quiet",
     "get_logger",
 ]

@@ -12,14 +12,14 @@ from typing import Iterable, TypeVar
 
 from tqdm import tqdm
 
-__all__ = ["progress", "set_quiet", "is_quiet", "get_logger"]
+__all__ = ["progress", "status", "set_quiet", "is_quiet", "get_logger"]
 
 _T = TypeVar("_T")
-_state = {"quiet": not sys.stderr.isatty()}
+_state = {"quiet": False}
 
 
 def set_quiet(quiet: bool) -> None:
-    """Show (False) or hide (True) progress bars for the rest of the process."""
+    """Show (False) or hide (True) progress bars and status lines for the rest of the process."""
     _state["quiet"] = bool(quiet)
 
 
@@ -28,9 +28,16 @@ def is_quiet() -> bool:
 
 
 def progress(iterable: Iterable[_T] | None = None, *, total: int | None = None, desc: str = "", unit: str = "it"):
-    """A tqdm bar on stderr, silent when :func:`set_quiet` was set or stderr is not a terminal."""
-    return tqdm(iterable, total=total, desc=desc, unit=unit, file=sys.stderr, disable=_state["quiet"],
-                leave=False, dynamic_ncols=True)
+    """A tqdm bar on stderr; silent under :func:`set_quiet` and when stderr is not a terminal
+    (a redrawn bar in a CI log is noise; :func:`status` lines are what logs get)."""
+    return tqdm(iterable, total=total, desc=desc, unit=unit, file=sys.stderr,
+                disable=_state["quiet"] or not sys.stderr.isatty(), leave=False, dynamic_ncols=True)
+
+
+def status(line: str) -> None:
+    """One progress line on stderr (e.g. one per D-K iteration), unless quiet."""
+    if not _state["quiet"]:
+        print(line, file=sys.stderr, flush=True)
 
 
 def get_logger(name: str) -> logging.Logger:

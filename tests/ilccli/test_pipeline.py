@@ -1,0 +1,78 @@
+import json
+
+import pytest
+
+from ilcbase.artifacts import write_artifact
+from ilccli.pipeline import Stage, run_pipeline
+
+
+def _writer(calls, name):
+    def action(ctx):
+        calls.append(name)
+        upstream = {k: v["out"].read_text() for k, v in ctx.upstream.items()}
+        path = ctx.directory / "out.json"
+        write_artifact(path, "test", {"config": dict(ctx.config), "upstream": upstream})
+        return {"out": path}
+    return action
+
+
+def _stages(calls, weight=1.0, fail_at=None):
+    def failing(ctx):
+        raise KeyboardInterrupt
+    return [
+        Stage("identify", _writer(calls, "identify"), config={"orders": "3:15"}),
+        Stage("design", failing if fail_at == "design" else _writer(calls, "design"),
+              needs=("identify",), config={"w1": weight}),
+        Stage("simulate", _writer(calls, "simulate"), needs=("design",), config={"delta": 0.5}),
+    ]
+
+
+def test_second_run_is_all_cached_and_says_so(tmp_path):
+    calls, lines = [], []
+    runs = run_pipeline(_stages(calls), tmp_path, fingerprint="x", announce=lines.append)
+    assert [r.status for r in runs] == ["ran"] * 3
+    calls.clear(), lines.clear()
+    runs = run_pipeline(_stages(calls), tmp_path, fingerprint="x", announce=lines.append)
+    assert calls == [] and [r.status for r in runs] == ["cached"] * 3
+    assert all("up to date, not rerun" in line for line in lines)
+
+
+def test_changed_weight_reruns_design_and_after_not_identification(tmp_path):
+    calls = []
+    run_pipeline(_stages(calls), tmp_path, fingerprint="x", announce=lambda s: None)
+    calls.clear()
+    run_pipeline(_stages(calls, weight=4.0), tmp_path, fingerprint="x", announce=lambda s: None)
+    assert calls == ["design", "simulate"]
+
+
+def test_changed_code_or_tampered_output_reruns(tmp_path):
+    calls = []
+    run_pipeline(_stages(calls), tmp_path, fingerprint="x", announce=lambda s: None)
+    calls.clear()
+    run_pipeline(_stages(calls), tmp_path, fingerprint="y", announce=lambda s: None)
+    assert calls == ["identify", "design", "simulate"]
+    calls.clear()
+    (tmp_path / "design" / "out.json").write_text("{}")
+    run_pipeline(_stages(calls), tmp_path, fingerprint="y", announce=lambda s: None)
+    # design is redone from the same inputs; simulate's key depends on design's key, not on
+    # the bytes of its file, so it stays valid
+    assert calls == ["design"]
+
+
+def test_interrupted_stage_keeps_earlier_artifacts_and_resumes(tmp_path):
+    calls = []
+    with pytest.raises(KeyboardInterrupt):
+        run_pipeline(_stages(calls, fail_at="design"), tmp_path, fingerprint="x", announce=lambda s: None)
+    assert calls == ["identify"]
+    assert json.loads((tmp_path / "identify" / "out.json").read_text())["kind"] == "test"
+    assert not (tmp_path / "design" / ".stamp.json").exists()
+    assert not list(tmp_path.rglob("*.tmp"))
+    calls.clear()
+    runs = run_pipeline(_stages(calls), tmp_path, fingerprint="x", announce=lambda s: None)
+    assert calls == ["design", "simulate"]
+    assert [r.status for r in runs] == ["cached", "ran", "ran"]
+
+
+def test_code_fingerprint_is_stable_within_a_process():
+    from ilccli.pipeline import code_fingerprint
+    assert code_fingerprint() == code_fingerprint()
