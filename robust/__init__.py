@@ -1,3 +1,18 @@
 """Model reduction, weights, Youla parameterization, structured singular value, D-K iteration."""
 
-__all__: list[str] = []
+from .tfparse import parse_tf
+from .weights import W1_PRESETS, check_weight, parse_weight, performance_weight, uncertainty_weight
+from .uncertainty import perturbed_plant
+from .lft import lft_lower, lft_upper
+
+__all__ = [
+    "parse_tf",
+    "W1_PRESETS",
+    "check_weight",
+    "parse_weight",
+    "performance_weight",
+    "uncertainty_weight",
+    "perturbed_plant",
+    "lft_lower",
+    "lft_upper",
+]
