@@ -4,6 +4,8 @@ from .tfparse import parse_tf
 from .weights import W1_PRESETS, check_weight, parse_weight, performance_weight, uncertainty_weight
 from .uncertainty import perturbed_plant
 from .lft import lft_lower, lft_upper
+from .blocks import BlockStructure, block_structure
+from .mussv import MussvResult, mussv, structured_singular_value
 
 __all__ = [
     "parse_tf",
@@ -15,4 +17,9 @@ __all__ = [
     "perturbed_plant",
     "lft_lower",
     "lft_upper",
+    "BlockStructure",
+    "block_structure",
+    "MussvResult",
+    "mussv",
+    "structured_singular_value",
 ]

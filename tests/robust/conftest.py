@@ -1,0 +1,76 @@
+"""Test fixtures of tests/robust.
+
+``lmi_upper_bound``: an independent reference for the D-scaled upper bound of mu, the LMI
+(GEVP) form solved by cvxpy:
+
+    beta^2 = min { gamma : exists X = blockdiag(X_i) > 0 with M^H X_l M <= gamma X_r }
+
+(Packard & Doyle 1993, sec. 6; Boyd et al., "Linear Matrix Inequalities in System and Control
+Theory", sec. 2.4). For a fixed gamma, the margin s(gamma) = max s subject to
+gamma X_r - M^H X_l M >= s I, X_r >= I, trace X_r <= cap is increasing and changes sign at
+beta^2 (X_r >= I keeps s(gamma) strictly negative below beta^2 and the trace cap keeps it
+bounded); its root is found by Brent's method. Shares no code with robust.mu_upper.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import cvxpy as cp
+import numpy as np
+import pytest
+import scipy.optimize
+
+from robust.blocks import block_structure
+
+_TRACE_CAP = 1e3
+
+
+@pytest.fixture
+def lmi_upper_bound():
+    """The LMI reference as a function of (M, blk)."""
+    return _lmi_upper_bound
+
+
+def _lmi_upper_bound(M: np.ndarray, blk) -> float:
+    """beta = sqrt(gamma_opt) for one complex matrix M and a blk structure."""
+    structure = block_structure(blk)
+    scale = np.linalg.norm(M, 2)
+    problem, gamma = _margin_problem(M / scale, structure)
+
+    def margin(g: float) -> float:
+        gamma.value = g
+        for tol in (1e-10, 1e-9, 1e-8):
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    problem.solve(solver=cp.CLARABEL, tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol)
+            except cp.SolverError:
+                continue
+            # Clarabel flags "inaccurate" when it stops short of the asked 1e-10; the margin's
+            # sign, all the root finder uses, is still right away from the root.
+            if problem.status in ("optimal", "optimal_inaccurate"):
+                return float(problem.value)
+        raise RuntimeError(f"cvxpy could not solve the LMI margin at gamma = {g}")
+
+    root = scipy.optimize.brentq(margin, 0.0, 1.01, xtol=1e-13, rtol=1e-12)
+    return float(np.sqrt(root) * scale)
+
+
+def _margin_problem(M: np.ndarray, structure):
+    p, q = M.shape
+    gamma = cp.Parameter(nonneg=True)
+    Xl, Xr = 0, 0
+    for block, rs, cs in zip(structure.blocks, structure.row_slices, structure.col_slices):
+        El, Er = np.zeros((p, block.cols)), np.zeros((q, block.rows))
+        El[rs, :], Er[cs, :] = np.eye(block.cols), np.eye(block.rows)
+        if block.repeated:
+            X = cp.Variable((block.rows, block.rows), hermitian=True)
+            Xl, Xr = Xl + El @ X @ El.T, Xr + Er @ X @ Er.T
+        else:
+            x = cp.Variable()
+            Xl, Xr = Xl + x * (El @ El.T), Xr + x * (Er @ Er.T)
+    s = cp.Variable()
+    lmi = gamma * Xr - M.conj().T @ Xl @ M
+    constraints = [0.5 * (lmi + lmi.H) >> s * np.eye(q), Xr >> np.eye(q), cp.real(cp.trace(Xr)) <= _TRACE_CAP * q]
+    return cp.Problem(cp.Maximize(s), constraints), gamma
