@@ -1,0 +1,163 @@
+import control
+import numpy as np
+import pytest
+
+from ilc.records import merge_arrays, split_arrays
+from ilc.robust_ilc import RobustILCResult, frequency_contraction, limit_error, rms, robust_ilc
+from ilcbase.errors import ConfigError, DataError, ModelError
+
+DT = 0.004  # the rig's sampling period, thesis sec. 5.6
+
+
+@pytest.fixture(scope="module")
+def thesis_run(thesis, thesis_reference):
+    return robust_ilc(thesis["G_half"], thesis["C"], thesis["W1"], thesis_reference(DT), DT, 30)
+
+
+def test_error_converges_to_the_lifted_sampled_data_fixed_point(thesis_run, lifted_fixed_point):
+    # Acceptance: the simulator's own fixed point, solved independently as an N x N system.
+    e30 = thesis_run.errors[-1]
+    assert rms(e30 - lifted_fixed_point) <= 1e-6 * rms(lifted_fixed_point)
+
+
+@pytest.mark.parametrize("w1_key, iterations", [("W1", 30), ("W1_high", 150)])
+def test_rms_matches_the_continuous_limit_and_the_gap_shrinks_with_dt(thesis, w1_key, iterations, thesis_reference):
+    # (5.2) in continuous time vs the sampled-data loop: the gap is sampling (ZOH of V and
+    # W1), so 5 % at 4 ms, 1 % at 1 ms (issue 5 acceptance), and smaller at the finer step.
+    gaps = {}
+    for dt, tolerance in [(0.004, 0.05), (0.001, 0.01)]:
+        run = robust_ilc(thesis["G_half"], thesis["C"], thesis[w1_key], thesis_reference(dt), dt, iterations)
+        gaps[dt] = abs(run.rms[-1] / run.limit_rms - 1.0)
+        assert gaps[dt] <= tolerance
+        assert run.final_change < 1e-6  # converged: the comparison is with the fixed point
+    assert gaps[0.001] < 0.5 * gaps[0.004]
+
+
+def test_high_w1_trial_30_is_short_of_its_limit_by_the_contraction(thesis, thesis_reference):
+    # W1 = 4/(0.1 s + 1): |W1 S_G| = 0.885 at the reference frequency, so trial 30 still
+    # differs from the nonzero limit by about 0.885^29 |W1 T / (1 - W1)| ~ 3 %, whatever dt.
+    run = robust_ilc(thesis["G_half"], thesis["C"], thesis["W1_high"], thesis_reference(DT), DT, 30)
+    assert run.limit_rms > 100  # the nonzero limit of sec. 5.5
+    gap = 1.0 - run.rms[-1] / run.limit_rms
+    assert 0.02 < gap < 0.05
+    assert run.contraction.peak == pytest.approx(0.885, abs=2e-3)
+
+
+def test_unity_w1_falls_by_two_orders_then_grows(thesis, thesis_reference):
+    # W1 = 1: (5.2) promises zero error, but max |S_G| > 1 for Delta = 0.5 (the controller was
+    # designed for W1 = 1/(0.09 s + 1)), so the band where |W1 S_G| > 1 grows every trial.
+    run = robust_ilc(thesis["G_half"], thesis["C"], thesis["W1_unity"], thesis_reference(DT), DT, 40)
+    assert run.limit_rms == 0.0
+    best = int(np.argmin(run.rms))
+    assert run.rms[best] < run.rms[0] / 100
+    assert run.rms[-1] > 10 * run.rms[best] and best < 20
+    c = run.contraction
+    assert c.peak > 1.1 and any(lo <= c.peak_omega <= hi for lo, hi in c.growing)
+    assert c.continuous[-1] > 0.95  # |W1 S| -> 1 at high frequency: (5.1) cannot hold strictly
+    assert "exceeds 1" in run.diagnosis and "grows" in run.diagnosis
+
+
+def test_designed_w1_contracts_everywhere(thesis_run):
+    c = thesis_run.contraction
+    assert c.peak < 0.25 and c.growing == []
+    assert "stays below 1" in thesis_run.diagnosis
+    # continuous factor checked against python-control's own frequency response
+    G, C, W1 = thesis_run.systems["plant"], thesis_run.systems["controller"], thesis_run.systems["W1"]
+    w = c.omega[::400]
+    expected = np.abs([complex(W1(1j * x) / (1 + C(1j * x) * G(1j * x))) for x in w])
+    np.testing.assert_allclose(c.continuous[::400], expected, rtol=1e-9)
+
+
+def _forced_response_trials(G, C, W1, yd, dt, K, hold):
+    """Reference implementation: python-control forced_response per trial."""
+    S = control.feedback(control.ss([], [], [], [[1.0]]), control.ss(C) * control.ss(G))
+    r_to = [S, control.ss(C) * S]
+    v_to = [-control.ss(G) * S, S]
+    t = np.arange(yd.size) * dt
+    if hold == "zoh":
+        r_to = [control.c2d(s, dt, "foh") for s in r_to]
+        v_to = [control.c2d(s, dt, "zoh") for s in v_to]
+        W = control.c2d(control.ss(W1), dt, "zoh")
+    else:
+        W = control.ss(W1)
+
+    def sim(sys, u):
+        return np.asarray(control.forced_response(sys, t, u).outputs).reshape(-1)
+
+    e_r, u_r = sim(r_to[0], yd), sim(r_to[1], yd)
+    V, errors = np.zeros(yd.size), []
+    for _ in range(K):
+        e, u = e_r + sim(v_to[0], V), u_r + sim(v_to[1], V)
+        errors.append(e)
+        V = sim(W, u)
+    return np.array(errors)
+
+
+@pytest.mark.parametrize("hold", ["zoh", "foh"])
+def test_trials_agree_with_forced_response_trials(thesis, hold, thesis_reference):
+    dt, yd = 0.004, thesis_reference(0.004)[:1001]
+    ours = robust_ilc(thesis["G_half"], thesis["C"], thesis["W1"], yd, dt, 5, hold=hold).errors
+    theirs = _forced_response_trials(thesis["G_half"], thesis["C"], thesis["W1"], yd, dt, 5, hold)
+    assert np.max(np.abs(ours - theirs)) <= 1e-8 * np.max(np.abs(theirs))
+
+
+def test_implementation_filter_is_in_the_loop(thesis, thesis_reference):
+    # sec. 5.6: a 10 rad/s first-order low-pass in series with C; its limit (5.2) uses F C G.
+    yd = thesis_reference(DT)
+    run = robust_ilc(thesis["G_half"], thesis["C"], thesis["W1"], yd, DT, 30, filter=thesis["F"])
+    G, C, W1, F = thesis["G_half"], thesis["C"], thesis["W1"], thesis["F"]
+    w = 17.7  # where the filtered design violates (5.1) (thesis: peak 1.0781 near 17.7 rad/s)
+    expected = abs(complex(W1(1j * w) / (1 + F(1j * w) * C(1j * w) * G(1j * w))))
+    assert np.interp(w, run.contraction.omega, run.contraction.continuous) == pytest.approx(expected, rel=1e-3)
+    assert run.limit_rms == pytest.approx(rms(limit_error(G, C, W1, yd, DT, filter=F)))
+    assert abs(run.rms[-1] / run.limit_rms - 1) < 0.05
+    unfiltered = limit_error(G, C, W1, yd, DT)
+    assert not np.allclose(run.limit_error, unfiltered, rtol=1e-3)
+
+
+def test_higher_order_truth_plant(thesis, thesis_reference):
+    # The identified (4.5) as the "truth" under the controller designed on its reduction.
+    run = robust_ilc(thesis["G"], thesis["C"], thesis["W1"], thesis_reference(DT), DT, 10)
+    assert run.stability_margin > 0 and run.rms[-1] < run.rms[0] / 20
+
+
+def test_result_round_trips_exactly(thesis, thesis_reference):
+    yd = thesis_reference(DT)[:501]
+    run = robust_ilc(thesis["G_half"], thesis["C"], thesis["W1"], yd, DT, 3, filter=thesis["F"])
+    payload, arrays = split_arrays(run.to_dict())
+    back = RobustILCResult.from_dict(merge_arrays(payload, arrays))
+    for name in ("reference", "errors", "inputs", "learned", "rms", "sup", "limit_error"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(run, name))
+    assert back.contraction.peak == run.contraction.peak and back.diagnosis == run.diagnosis
+    assert back.systems["filter"].dcgain() == pytest.approx(1.0)
+    assert "errors" in arrays and all(isinstance(v, np.ndarray) for v in arrays.values())
+
+
+def test_bad_inputs_raise_clear_errors(thesis, thesis_reference):
+    G, C, W1 = thesis["G_half"], thesis["C"], thesis["W1"]
+    yd = thesis_reference(DT)[:100]
+    with pytest.raises(DataError, match="'reference': expected a 1-D signal of at least two samples"):
+        robust_ilc(G, C, W1, [1.0], DT)
+    with pytest.raises(DataError, match="'reference': sample 3 is nan"):
+        robust_ilc(G, C, W1, [0.0, 1.0, 2.0, np.nan], DT)
+    with pytest.raises(ConfigError, match="'dt' = 0.0: expected a finite sample time > 0"):
+        robust_ilc(G, C, W1, yd, 0.0)
+    with pytest.raises(ConfigError, match="'dt' = -0.004"):
+        robust_ilc(G, C, W1, yd, -0.004)
+    with pytest.raises(ModelError, match="'W1' is unstable \\(pole at 10"):
+        robust_ilc(G, C, control.tf([1], [1, -10]), yd, DT)
+    with pytest.raises(ModelError, match="'W1' is improper"):
+        robust_ilc(G, C, control.tf([1, 0], [1]), yd, DT)
+    with pytest.raises(ConfigError, match="'iterations' = 0"):
+        robust_ilc(G, C, W1, yd, DT, 0)
+    with pytest.raises(ModelError, match="unstable \\(closed-loop pole"):
+        robust_ilc(G, -C, W1, yd, DT)
+    with pytest.raises(ModelError, match="'plant': expected a continuous-time system"):
+        robust_ilc(control.c2d(G, DT), C, W1, yd, DT)
+    with pytest.raises(ConfigError, match="'hold' = 'tustin'"):
+        robust_ilc(G, C, W1, yd, DT, hold="tustin")
+
+
+def test_frequency_contraction_validates(thesis):
+    with pytest.raises(ModelError, match="'W1' is unstable"):
+        frequency_contraction(thesis["Gn"], thesis["C"], control.tf([1], [1, -1]), [1.0], dt=DT)
