@@ -1,7 +1,8 @@
 """The ILC simulator: robust ILC trials, classical ILC laws, the 2-DOF manipulator, adaptive ILC."""
 
-from .sampled import HOLDS, FiniteResponse, SampledLoop, finite_response, hold_equivalent, sampled_loop
+from .sampled import HOLDS, FiniteResponse, SampledLoop, finite_response, hold_equivalent, loop_poles, sampled_loop
 from .robust_ilc import Contraction, RobustILCResult, frequency_contraction, limit_error, rms, robust_ilc, sup
+from .montecarlo import MonteCarloResult, monte_carlo, random_delta
 from .records import merge_arrays, split_arrays
 
 __all__ = [
@@ -10,6 +11,7 @@ __all__ = [
     "SampledLoop",
     "finite_response",
     "hold_equivalent",
+    "loop_poles",
     "sampled_loop",
     "Contraction",
     "RobustILCResult",
@@ -18,6 +20,9 @@ __all__ = [
     "rms",
     "sup",
     "robust_ilc",
+    "MonteCarloResult",
+    "monte_carlo",
+    "random_delta",
     "merge_arrays",
     "split_arrays",
 ]

@@ -9,7 +9,8 @@ import control
 import numpy as np
 
 from ilcbase.errors import ConfigError, DataError, ModelError
-from ilcbase.lti import as_lti, check_siso, poles
+from ilcbase.lti import as_lti, check_siso
+from robust import check_weight
 
 __all__ = [
     "check_dt",
@@ -61,26 +62,13 @@ def check_continuous_siso(sys, name: str) -> control.LTI:
 
 
 def check_learning_filter(W1, name: str = "W1") -> control.LTI:
-    """The learning filter W1 of V_{k+1} = W1 (V_k + U_k): SISO, continuous, proper, stable.
+    """The learning filter W1 of V_{k+1} = W1 (V_k + U_k): a weight (``robust.check_weight``:
+    SISO, proper, stable, nonzero) in continuous time.
 
     An improper W1 has no hold equivalent (it would differentiate the stored signal), and an
     unstable one makes V grow within one trial whatever the loop does.
     """
-    W1 = check_continuous_siso(W1, name)
-    if isinstance(W1, control.TransferFunction):
-        num, den = np.trim_zeros(W1.num[0][0], "f"), np.trim_zeros(W1.den[0][0], "f")
-        if len(num) > len(den):
-            raise ModelError(
-                f"'{name}' is improper (numerator degree {len(num) - 1} > denominator degree "
-                f"{len(den) - 1}); the learning filter must be proper"
-            )
-    p = poles(W1)
-    unstable = p[p.real >= 0]
-    if unstable.size:
-        raise ModelError(
-            f"'{name}' is unstable (pole at {unstable[0]:.6g}); the learning filter must be stable"
-        )
-    return W1
+    return check_weight(check_continuous_siso(W1, name), name)
 
 
 def check_positive_definite(matrix, name: str, size: int | None = None) -> np.ndarray:

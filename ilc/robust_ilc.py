@@ -244,12 +244,12 @@ def frequency_contraction(plant, controller, W1, omega, *, filter=None, dt: floa
     return Contraction(omega, continuous, sampled, float(sampled[i]), float(omega[i]), _bands(omega, sampled > 1.0))
 
 
-def _trials(loop, learn, reference: np.ndarray, K: int):
+def _trials(loop, learn, reference: np.ndarray, K: int, show: bool = True):
     n = reference.size
     from_reference = loop.reference(reference)
     errors, inputs, learned = (np.empty((K, n)) for _ in range(3))
     V = np.zeros(n)
-    for k in progress(range(K), desc="ILC trials", unit="trial"):
+    for k in progress(range(K), desc="ILC trials", unit="trial") if show else range(K):
         out = from_reference + loop.learned(V)
         errors[k], inputs[k], learned[k] = out[:, 0], out[:, 1], V
         V = learn(out[:, 1])[:, 0]

@@ -26,7 +26,9 @@ from ilcbase.lti import as_statespace
 
 from ._checks import check_choice, check_continuous_siso, check_dt
 
-__all__ = ["HOLDS", "FiniteResponse", "SampledLoop", "finite_response", "hold_equivalent", "sampled_loop"]
+__all__ = [
+    "HOLDS", "FiniteResponse", "SampledLoop", "finite_response", "hold_equivalent", "loop_poles", "sampled_loop",
+]
 
 HOLDS = ("zoh", "foh")
 
@@ -148,11 +150,7 @@ def sampled_loop(plant, controller, dt: float, n: int, *, filter=None, hold: str
     """
     dt = check_dt(dt)
     check_choice(hold, "hold", HOLDS)
-    G = check_continuous_siso(plant, "plant")
-    C = check_continuous_siso(controller, "controller")
-    if filter is not None:
-        C = as_statespace(check_continuous_siso(filter, "filter")) * as_statespace(C)
-    closed = _closed_loop(_balanced(as_statespace(G)), _balanced(as_statespace(C)))
+    closed = _loop(plant, controller, filter)
     p = np.linalg.eigvals(closed.A) if closed.nstates else np.zeros(0)
     if p.size and p.real.max() >= 0:
         worst = p[np.argmax(p.real)]
@@ -171,6 +169,20 @@ def sampled_loop(plant, controller, dt: float, n: int, *, filter=None, hold: str
         discrete=control.ss(Phi, Bd, v_part.C, Dd, dt),
         poles=p,
     )
+
+
+def loop_poles(plant, controller, *, filter=None) -> np.ndarray:
+    """Poles of the continuous trial loop u = F C e + V, e = y_d - G u (stable: all Re < 0)."""
+    closed = _loop(plant, controller, filter)
+    return np.linalg.eigvals(closed.A) if closed.nstates else np.zeros(0, complex)
+
+
+def _loop(plant, controller, filter) -> control.StateSpace:
+    G = check_continuous_siso(plant, "plant")
+    C = check_continuous_siso(controller, "controller")
+    if filter is not None:
+        C = as_statespace(check_continuous_siso(filter, "filter")) * as_statespace(C)
+    return _closed_loop(_balanced(as_statespace(G)), _balanced(as_statespace(C)))
 
 
 def _closed_loop(G: control.StateSpace, K: control.StateSpace) -> control.StateSpace:

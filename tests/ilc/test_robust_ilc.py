@@ -144,9 +144,9 @@ def test_bad_inputs_raise_clear_errors(thesis, thesis_reference):
         robust_ilc(G, C, W1, yd, 0.0)
     with pytest.raises(ConfigError, match="'dt' = -0.004"):
         robust_ilc(G, C, W1, yd, -0.004)
-    with pytest.raises(ModelError, match="'W1' is unstable \\(pole at 10"):
+    with pytest.raises(ModelError, match="W1 has poles .*10.* outside the stability region"):
         robust_ilc(G, C, control.tf([1], [1, -10]), yd, DT)
-    with pytest.raises(ModelError, match="'W1' is improper"):
+    with pytest.raises(ModelError, match="W1 is improper"):
         robust_ilc(G, C, control.tf([1, 0], [1]), yd, DT)
     with pytest.raises(ConfigError, match="'iterations' = 0"):
         robust_ilc(G, C, W1, yd, DT, 0)
@@ -159,5 +159,5 @@ def test_bad_inputs_raise_clear_errors(thesis, thesis_reference):
 
 
 def test_frequency_contraction_validates(thesis):
-    with pytest.raises(ModelError, match="'W1' is unstable"):
+    with pytest.raises(ModelError, match="W1 has poles"):
         frequency_contraction(thesis["Gn"], thesis["C"], control.tf([1], [1, -1]), [1.0], dt=DT)

@@ -1,0 +1,205 @@
+"""Monte Carlo robustness of robust ILC: many admissible Delta instead of the thesis's one.
+
+The thesis simulates one perturbation, Delta = 0.5 (sec. 5.5). The robust performance
+condition (5.1) promises convergence for every stable Delta with ||Delta||_inf <= 1; this
+module draws N of them (seeded), runs the trials on each G = (1 + Delta W2) Gn and reports
+the fraction that converges, the worst final RMS and whether the RMS sequences are monotone.
+
+The perturbations are real scalars and low-order dynamic systems whose H-infinity norm is
+known in closed form (see :func:`random_delta`), so ||Delta||_inf <= 1 holds by construction.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from ilcbase.artifacts import decode_system, encode_system
+from ilcbase.errors import ConfigError
+from ilcbase.lti import freqresp
+from ilcbase.progress import progress
+from robust import perturbed_plant
+
+from ._checks import (
+    check_choice,
+    check_continuous_siso,
+    check_dt,
+    check_iterations,
+    check_learning_filter,
+    check_reference,
+)
+from .robust_ilc import _trials, rms
+from .sampled import HOLDS, finite_response, hold_equivalent, loop_poles, sampled_loop
+
+__all__ = ["MonteCarloResult", "random_delta", "monte_carlo"]
+
+ORDERS = (0, 1, 2)
+
+
+def random_delta(rng: np.random.Generator, order: int) -> tuple[control.TransferFunction, float]:
+    """A random stable Delta of the given order and its H-infinity norm.
+
+    order 0: Delta = g, g ~ U[-1, 1].
+    order 1: Delta = g (s - z)/(s + p), p = 10^U[-1, 3] rad/s, z = p U[-1, 1]: |Delta(jw)|^2 =
+    g^2 (w^2 + z^2)/(w^2 + p^2) <= g^2, so the norm is |g| (attained as w -> inf).
+    order 2: Delta = g (s^2 + 2 zeta_z w0 s + w0^2)/(s^2 + 2 zeta_p w0 s + w0^2), w0 = 10^U[-1, 3],
+    zeta_p ~ U[0.05, 1], zeta_z = zeta_p U[-1, 1]: |N|^2 - |D|^2 = 4 w0^2 w^2 (zeta_z^2 - zeta_p^2)
+    <= 0, so again the norm is |g|; zeta_z < 0 gives non-minimum-phase notches and all-passes.
+    """
+    g = float(rng.uniform(-1.0, 1.0))
+    if order == 0:
+        return control.tf([g], [1.0]), abs(g)
+    w0 = 10.0 ** rng.uniform(-1.0, 3.0)
+    if order == 1:
+        return control.tf([g, -g * w0 * rng.uniform(-1.0, 1.0)], [1.0, w0]), abs(g)
+    if order == 2:
+        zeta_p = rng.uniform(0.05, 1.0)
+        zeta_z = zeta_p * rng.uniform(-1.0, 1.0)
+        return control.tf([g, 2 * g * zeta_z * w0, g * w0**2], [1.0, 2 * zeta_p * w0, w0**2]), abs(g)
+    raise ConfigError(f"'order' = {order!r}: expected one of {ORDERS}")
+
+
+@dataclass(frozen=True)
+class MonteCarloResult:
+    """Trials on N random admissible perturbations.
+
+    Attributes
+    ----------
+    seed : int
+        Seed of the generator that drew the perturbations.
+    deltas : list of TransferFunction
+        The perturbations, in the order drawn.
+    orders : ndarray of int, shape (N,)
+        Dynamic order of each Delta (0 = real scalar).
+    norms : ndarray, shape (N,)
+        ||Delta||_inf of each (closed form, <= 1).
+    rms : ndarray, shape (N, K)
+        RMS error of every trial of every sample (NaN rows for unstable loops).
+    stable : ndarray of bool, shape (N,)
+        Whether the true loop was stable.
+    converged : ndarray of bool, shape (N,)
+        Stable and settled: RMS(e_K - e_{K-1}) <= rtol RMS(e_1).
+    monotone : ndarray of bool, shape (N,)
+        RMS never increased (to 1e-12 relative).
+    max_rise : ndarray, shape (N,)
+        Largest increase of the RMS between consecutive trials, relative to RMS(e_1).
+    contraction_peak : ndarray, shape (N,)
+        Peak of the sampled |W1 S_G| of each true loop (< 1 proves convergence).
+    rtol : float
+        Convergence tolerance used.
+    fraction_converged, worst_final_rms, fraction_monotone : float
+        Summary over the samples; ``worst_index`` is the sample with the largest final RMS.
+    """
+
+    seed: int
+    deltas: list
+    orders: np.ndarray
+    norms: np.ndarray
+    rms: np.ndarray
+    stable: np.ndarray
+    converged: np.ndarray
+    monotone: np.ndarray
+    max_rise: np.ndarray
+    contraction_peak: np.ndarray
+    rtol: float
+
+    @property
+    def fraction_converged(self) -> float:
+        return float(np.mean(self.converged))
+
+    @property
+    def fraction_monotone(self) -> float:
+        return float(np.mean(self.monotone))
+
+    @property
+    def worst_index(self) -> int:
+        final = np.where(self.stable, self.rms[:, -1], np.inf)
+        return int(np.argmax(final))
+
+    @property
+    def worst_final_rms(self) -> float:
+        return float(np.where(self.stable, self.rms[:, -1], np.inf)[self.worst_index])
+
+    def to_dict(self) -> dict:
+        return {
+            "seed": self.seed, "deltas": [encode_system(d) for d in self.deltas],
+            "orders": self.orders, "norms": self.norms, "rms": self.rms, "stable": self.stable,
+            "converged": self.converged, "monotone": self.monotone, "max_rise": self.max_rise,
+            "contraction_peak": self.contraction_peak, "rtol": self.rtol,
+            "summary": {"samples": len(self.deltas), "fraction_converged": self.fraction_converged,
+                        "worst_final_rms": self.worst_final_rms, "worst_index": self.worst_index,
+                        "fraction_monotone": self.fraction_monotone},
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "MonteCarloResult":
+        return cls(
+            seed=int(d["seed"]), deltas=[decode_system(x, f"deltas.{i}") for i, x in enumerate(d["deltas"])],
+            orders=np.asarray(d["orders"], int), norms=np.asarray(d["norms"], float),
+            rms=np.asarray(d["rms"], float), stable=np.asarray(d["stable"], bool),
+            converged=np.asarray(d["converged"], bool), monotone=np.asarray(d["monotone"], bool),
+            max_rise=np.asarray(d["max_rise"], float), contraction_peak=np.asarray(d["contraction_peak"], float),
+            rtol=float(d["rtol"]),
+        )
+
+
+def monte_carlo(nominal, controller, W1, W2, reference, dt: float, iterations: int = 30, *,
+                samples: int = 200, seed: int = 0, orders=ORDERS, filter=None, hold: str = "zoh",
+                rtol: float = 1e-3) -> MonteCarloResult:
+    """Robust ILC trials on ``samples`` random G = (1 + Delta W2) Gn, ||Delta||_inf <= 1.
+
+    Parameters
+    ----------
+    nominal, controller, W1, W2 : python-control systems
+        Gn, C, the learning filter and the uncertainty weight (5.10).
+    reference, dt, iterations, filter, hold
+        As for :func:`ilc.robust_ilc`.
+    samples : int
+        Number of perturbations N; they cycle through ``orders``.
+    seed : int
+        Seed of ``numpy.random.default_rng``.
+    orders : sequence of {0, 1, 2}
+        Dynamic orders of the perturbations (0: real scalar).
+    rtol : float
+        A sample has converged when its loop is stable and its last trial moved the error by
+        at most ``rtol`` times RMS(e_1).
+    """
+    reference, dt = check_reference(reference), check_dt(dt)
+    K, N = check_iterations(iterations), check_iterations(samples, "samples")
+    check_choice(hold, "hold", HOLDS)
+    Gn, C = check_continuous_siso(nominal, "nominal"), check_continuous_siso(controller, "controller")
+    W1, W2 = check_learning_filter(W1), check_continuous_siso(W2, "W2")
+    F = None if filter is None else check_continuous_siso(filter, "filter")
+    orders = [int(o) for o in orders]
+    if not orders or any(o not in ORDERS for o in orders):
+        raise ConfigError(f"'orders' = {orders!r}: expected a non-empty selection of {ORDERS}")
+    rng = np.random.default_rng(seed)
+    draws = [random_delta(rng, orders[i % len(orders)]) for i in range(N)]
+    learn = finite_response(W1, dt, reference.size, hold)
+    omega = np.logspace(-3, np.log10(np.pi / dt), 400)
+    w1_d = freqresp(hold_equivalent(W1, dt, hold), omega)[:, 0, 0]
+    rows = [_sample(perturbed_plant(Gn, W2, delta), C, F, learn, reference, dt, K, hold, omega, w1_d, rtol)
+            for delta, _ in progress(draws, desc="Monte Carlo", unit="Delta")]
+    columns = list(zip(*rows))
+    return MonteCarloResult(
+        seed=int(seed), deltas=[d for d, _ in draws], orders=np.array([orders[i % len(orders)] for i in range(N)]),
+        norms=np.array([n for _, n in draws]), rms=np.array(columns[0]), stable=np.array(columns[1]),
+        converged=np.array(columns[2]), monotone=np.array(columns[3]), max_rise=np.array(columns[4]),
+        contraction_peak=np.array(columns[5]), rtol=float(rtol),
+    )
+
+
+def _sample(G, C, F, learn, reference, dt, K, hold, omega, w1_d, rtol):
+    """(rms history, stable, converged, monotone, max rise, contraction peak) of one Delta."""
+    if loop_poles(G, C, filter=F).real.max() >= 0:
+        return np.full(K, np.nan), False, False, False, np.nan, np.nan
+    loop = sampled_loop(G, C, dt, reference.size, filter=F, hold=hold)
+    errors, _, _ = _trials(loop, learn, reference, K, show=False)
+    history = rms(errors)
+    rise = np.diff(history) / history[0] if K > 1 else np.zeros(1)
+    change = rms(errors[-1] - errors[-2]) / history[0] if K > 1 else np.inf
+    converged = bool(change <= rtol)
+    peak = float(np.max(np.abs(w1_d * freqresp(loop.discrete, omega)[:, 1, 0])))
+    return history, True, converged, bool(np.all(rise <= 1e-12)), float(max(rise.max(), 0.0)), peak

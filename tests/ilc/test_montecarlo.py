@@ -1,0 +1,84 @@
+import numpy as np
+import pytest
+
+import robust
+from ilc.montecarlo import MonteCarloResult, monte_carlo, random_delta
+from ilc.records import merge_arrays, split_arrays
+from ilcbase.errors import ConfigError
+from ilcbase.lti import freqresp, is_stable
+
+DT = 0.004  # thesis sec. 5.6
+
+
+@pytest.mark.parametrize("order", [0, 1, 2])
+def test_random_delta_is_stable_with_the_stated_norm(order):
+    rng = np.random.default_rng(7)
+    w = np.concatenate([[0.0], np.logspace(-3, 6, 4000)])
+    for _ in range(25):
+        delta, norm = random_delta(rng, order)
+        magnitude = np.abs(freqresp(delta, w)[:, 0, 0])
+        assert is_stable(delta) and norm <= 1.0
+        assert magnitude.max() <= norm * (1 + 1e-9)
+        assert magnitude[-1] == pytest.approx(norm, rel=1e-6)  # attained as w -> inf
+
+
+def test_random_delta_rejects_unknown_order():
+    with pytest.raises(ConfigError, match="'order' = 3"):
+        random_delta(np.random.default_rng(0), 3)
+
+
+def test_thesis_controller_converges_for_every_sampled_delta(thesis, thesis_reference):
+    # (5.1) holds for the thesis controller (peak 0.6312), so every ||Delta|| <= 1 must converge,
+    # and the contraction of each true loop must stay below 1.
+    result = monte_carlo(thesis["Gn"], thesis["C"], thesis["W1"], thesis["W2"], thesis_reference(DT), DT, 30,
+                         samples=30, seed=3)
+    assert result.fraction_converged == 1.0 and result.stable.all()
+    assert np.all(result.contraction_peak < 1.0)
+    assert result.worst_final_rms == result.rms[result.worst_index, -1] == result.rms[:, -1].max()
+    assert sorted(set(result.orders.tolist())) == [0, 1, 2]
+    again = monte_carlo(thesis["Gn"], thesis["C"], thesis["W1"], thesis["W2"], thesis_reference(DT)[:200], DT, 2,
+                        samples=30, seed=3)
+    assert all(a.num[0][0].tolist() == b.num[0][0].tolist() for a, b in zip(result.deltas, again.deltas))
+
+
+def test_a_weight_beyond_the_design_does_not_converge_everywhere(thesis, thesis_reference):
+    # W1 = 4/(0.1 s + 1) breaks (5.1): |W1 S_G| > 1 at low frequency for Delta near -1. Where it
+    # contracts it does so slowly (0.77-0.95 per trial), hence 80 trials.
+    result = monte_carlo(thesis["Gn"], thesis["C"], thesis["W1_high"], thesis["W2"], thesis_reference(DT), DT, 80,
+                         samples=12, seed=5, orders=[0])
+    assert 0.0 < result.fraction_converged < 1.0
+    growing = result.contraction_peak > 1.0
+    assert growing.any() and not result.converged[growing].any()
+
+
+def test_monte_carlo_round_trips(thesis, thesis_reference):
+    result = monte_carlo(thesis["Gn"], thesis["C"], thesis["W1"], thesis["W2"], thesis_reference(DT)[:300], DT, 3,
+                         samples=4, seed=1)
+    payload, arrays = split_arrays(result.to_dict())
+    back = MonteCarloResult.from_dict(merge_arrays(payload, arrays))
+    np.testing.assert_array_equal(back.rms, result.rms)
+    assert back.fraction_converged == result.fraction_converged and payload["summary"]["samples"] == 4
+
+
+def test_monte_carlo_validates(thesis, thesis_reference):
+    with pytest.raises(ConfigError, match="'orders'"):
+        monte_carlo(thesis["Gn"], thesis["C"], thesis["W1"], thesis["W2"], thesis_reference(DT), DT, orders=[5])
+    with pytest.raises(ConfigError, match="'samples' = 0"):
+        monte_carlo(thesis["Gn"], thesis["C"], thesis["W1"], thesis["W2"], thesis_reference(DT), DT, samples=0)
+
+
+@pytest.fixture(scope="session")
+def dk_controller(thesis):
+    """The controller of the D-K issue (issue 4), designed once per session."""
+    if not hasattr(robust, "design_rilc"):
+        pytest.skip("robust.design_rilc (issue 4, D-K iteration) is not on main yet")
+    return robust.design_rilc(thesis["Gn"], thesis["W1"], thesis["W2"]).system
+
+
+def test_dk_controller_converges_for_200_random_delta(thesis, thesis_reference, dk_controller):
+    # Acceptance: with the mu-synthesis controller, 200 random admissible Delta all converge,
+    # as the robust performance condition guarantees.
+    result = monte_carlo(thesis["Gn"], dk_controller, thesis["W1"], thesis["W2"], thesis_reference(DT), DT, 30,
+                         samples=200, seed=2026)
+    assert result.fraction_converged == 1.0
+    assert np.all(result.contraction_peak < 1.0)
