@@ -1,0 +1,54 @@
+"""The PD controller (4.2) and its digital implementation."""
+
+import control
+import numpy as np
+import pytest
+
+from ilcbase.errors import ConfigError, ModelError
+from sysid.controller import PDController, digital_controller, pd_controller
+
+
+@pytest.mark.parametrize("kp, kd, fc", [(0.5, 0.1, 20.0), (1.5, 0.1, 30.0)])  # thesis sec. 4.2
+def test_pd_controller_is_equation_4_2(kp, kd, fc):
+    C = pd_controller(kp, kd, fc)
+    for s in (0.3j, 7j, 120j, 2 + 5j):
+        assert C(s) == pytest.approx(kp + kd * s / (s / fc + 1), rel=1e-14)
+
+
+def test_discrete_controller_is_the_tustin_transform():
+    pd = PDController(1.5, 0.1, 30.0)
+    z = np.exp(1j * np.array([1.0, 50.0, 400.0]) * 0.004)
+    s = 2 / 0.004 * (z - 1) / (z + 1)  # Tustin substitution
+    np.testing.assert_allclose(pd.discrete(0.004)(z), 1.5 + 0.1 * s / (s / 30 + 1), rtol=1e-12)
+    assert pd.discrete(0.004).dt == 0.004
+
+
+def test_zoh_discretization_is_available():
+    pd = PDController(1.5, 0.1, 30.0, discretization="zoh")
+    np.testing.assert_allclose(pd.discrete(0.004).poles(), [np.exp(-30 * 0.004)], rtol=1e-12)
+
+
+def test_dict_and_text_round_trip():
+    pd = PDController(0.5, 0.1, 20.0)
+    assert PDController.from_dict(pd.to_dict()) == pd
+    assert PDController.parse(" 0.5, 0.1 ,20") == pd
+
+
+def test_bad_controller_specifications():
+    with pytest.raises(ConfigError, match=r"'--controller': '1,2'; expected three numbers kp,kd,fc"):
+        PDController.parse("1,2")
+    with pytest.raises(ConfigError, match=r"controller 'kp': -1.0; expected a finite number >= 0"):
+        PDController(-1.0, 0.1, 30.0)
+    with pytest.raises(ConfigError, match=r"controller 'fc': 0.0; expected a positive cut-off"):
+        PDController(1.0, 0.1, 0.0)
+    with pytest.raises(ConfigError, match=r"controller 'discretization': 'foh'"):
+        PDController(1.0, 0.1, 30.0, "foh")
+    with pytest.raises(ConfigError, match=r"sidecar of 'x.csv', field 'controller': missing field 'fc'"):
+        PDController.from_dict({"type": "pd", "kp": 1, "kd": 0}, where="sidecar of 'x.csv', field 'controller'")
+
+
+def test_digital_controller_checks_sample_time():
+    Cd = control.c2d(pd_controller(1.5, 0.1, 30.0), 0.01, "tustin")
+    with pytest.raises(ModelError, match=r"'controller': discrete with dt=0.01; expected dt=0.004"):
+        digital_controller(Cd, 0.004)
+    assert digital_controller(Cd, 0.01).dt == 0.01
