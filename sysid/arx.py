@@ -1,0 +1,336 @@
+"""ARX least squares, one model or a whole order sweep from one factorization.
+
+The model is MATLAB's ``arx(data, [na nb nk])``::
+
+    y(t) + a1 y(t-1) + ... + a_na y(t-na) = b1 u(t-nk) + ... + b_nb u(t-nk-nb+1) + e(t)
+
+fitted on the rows t = t0 .. N-1 (0-based) with t0 = max(na, nb + nk - 1), the first row whose
+regressors are all measured (MATLAB and sippy-unipi use the same rows). The thesis's
+"system order" n of Tables 4.1/4.2 is ``na = nb = n, nk = 1``.
+
+The least-squares problem is solved by Householder QR of the column-equilibrated regressor
+augmented with the output, [Phi y] = Q R, never by the normal equations (which square the
+condition number). The sweep orders the columns ``-y(t-1), u(t-nk), -y(t-2), u(t-nk-1), ...``
+so that order n uses the first 2n columns: one QR of the largest order's common rows serves
+every order (the R factor of a column prefix is the leading block of R), and each order's
+extra early rows are added to its small triangular factor by a second, tiny QR (Golub & Van
+Loan, *Matrix Computations*, sec. 6.5, updating by row appending). Every order therefore uses
+exactly the rows a separate fit of that order would use.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import Any, Iterable, Mapping, Sequence
+
+import control
+import numpy as np
+import scipy.linalg
+
+from ilcbase.errors import ConfigError, DataError
+
+__all__ = ["ArxModel", "ArxSweep", "arx", "arx_sweep", "order_range"]
+
+# A column of the equilibrated regressor whose R diagonal falls below this fraction of the
+# largest is numerically dependent on the others: the data cannot tell those parameters apart.
+_RANK_RTOL = 1e-10
+
+
+@dataclass(frozen=True, eq=False)
+class ArxModel:
+    """One ARX fit.
+
+    Attributes
+    ----------
+    na, nb, nk : int
+        Orders and input delay (samples).
+    dt : float
+        Sample time (s).
+    a : ndarray, shape (na + 1,)
+        A(q) = 1 + a1 q^-1 + ... (leading 1 included).
+    b : ndarray, shape (nb,)
+        B(q) = q^-nk (b1 + b2 q^-1 + ...).
+    loss : float
+        Mean squared residual over the fitted rows (MATLAB's loss function).
+    noise_variance : float
+        Residual sum of squares / (rows - parameters), the unbiased estimate of var(e).
+    covariance : ndarray, shape (na + nb, na + nb)
+        noise_variance * (Phi^T Phi)^-1, parameters ordered (a1..a_na, b1..b_nb).
+    rows : int
+        Number of regression rows used.
+    rank_margin : float
+        Smallest R diagonal of the equilibrated regressor relative to the largest (> 1e-10).
+    """
+
+    na: int
+    nb: int
+    nk: int
+    dt: float
+    a: np.ndarray
+    b: np.ndarray
+    loss: float
+    noise_variance: float
+    covariance: np.ndarray
+    rows: int
+    rank_margin: float
+
+    @property
+    def order(self) -> tuple[int, int, int]:
+        return (self.na, self.nb, self.nk)
+
+    @property
+    def parameters(self) -> np.ndarray:
+        """theta = (a1 .. a_na, b1 .. b_nb)."""
+        return np.concatenate([self.a[1:], self.b])
+
+    @functools.cached_property
+    def model(self) -> control.TransferFunction:
+        """B(z)/A(z) as a discrete python-control transfer function in powers of z."""
+        num = np.concatenate([np.zeros(self.nk), self.b])
+        length = max(self.a.size, num.size)
+        num = np.pad(num, (0, length - num.size))
+        den = np.pad(self.a, (0, length - self.a.size))
+        return control.tf(num, den, self.dt)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"na": self.na, "nb": self.nb, "nk": self.nk, "dt": self.dt, "a": self.a.tolist(),
+                "b": self.b.tolist(), "loss": self.loss, "noise_variance": self.noise_variance,
+                "covariance": self.covariance.tolist(), "rows": self.rows, "rank_margin": self.rank_margin}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "ArxModel":
+        arrays = {k: np.asarray(data[k], float) for k in ("a", "b", "covariance")}
+        return cls(**{**dict(data), **arrays})
+
+
+@dataclass(frozen=True, eq=False)
+class ArxSweep:
+    """Models of every order of a sweep (``na = nb = n`` for each n, common ``nk``).
+
+    Attributes
+    ----------
+    orders : tuple of int
+    models : tuple of ArxModel
+        ``models[i]`` has ``na = nb = orders[i]``.
+    """
+
+    orders: tuple
+    models: tuple
+
+    def __getitem__(self, order: int) -> ArxModel:
+        if order not in self.orders:
+            raise ConfigError(f"order {order} is not in the sweep; it holds {self.orders[0]}..{self.orders[-1]}")
+        return self.models[self.orders.index(order)]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"orders": list(self.orders), "models": [m.to_dict() for m in self.models]}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "ArxSweep":
+        return cls(tuple(data["orders"]), tuple(ArxModel.from_dict(m) for m in data["models"]))
+
+
+def order_range(spec) -> tuple[int, ...]:
+    """Orders of a sweep from ``"3:15"`` (inclusive), an int, or an iterable of ints.
+
+    Raises
+    ------
+    ConfigError
+        For an empty or reversed range such as ``"9:3"``, or orders below 1.
+    """
+    if isinstance(spec, str):
+        parts = spec.split(":")
+        try:
+            low, high = (int(parts[0]), int(parts[-1])) if len(parts) in (1, 2) else (None, None)
+        except ValueError:
+            low = high = None
+        if low is None:
+            raise ConfigError(f"'orders': {spec!r}; expected LOW:HIGH such as 3:15")
+        if low > high:
+            raise ConfigError(f"'orders': range {spec!r} is empty (LOW {low} > HIGH {high}); "
+                              "expected LOW:HIGH with LOW <= HIGH, such as 3:15")
+        orders: Sequence[int] = range(low, high + 1)
+    elif isinstance(spec, (int, np.integer)):
+        orders = [int(spec)]
+    else:
+        orders = list(spec)
+    if not orders or any(not isinstance(n, (int, np.integer)) or n < 1 for n in orders):
+        raise ConfigError(f"'orders': {spec!r}; expected positive integer orders")
+    return tuple(sorted({int(n) for n in orders}))
+
+
+def arx(y, u, na: int, nb: int, nk: int = 1, *, dt: float = 1.0, name: str = "data",
+        labels: tuple[str, str] = ("y", "u")) -> ArxModel:
+    """Fit one ARX model by QR (MATLAB ``arx(data, [na nb nk])``).
+
+    Parameters
+    ----------
+    y, u : array_like, shape (N,)
+        Output and input samples.
+    na, nb, nk : int
+        ``na >= 0``, ``nb >= 1``, ``nk >= 0``.
+    dt : float
+        Sample time of the model.
+    name, labels : str
+        Experiment name and column names used in error messages.
+
+    Returns
+    -------
+    ArxModel
+    """
+    y, u = _check_signals(y, u, name, labels, dt)
+    for label, value, low in (("na", na, 0), ("nb", nb, 1), ("nk", nk, 0)):
+        if not isinstance(value, (int, np.integer)) or value < low:
+            raise ConfigError(f"'{label}': {value!r}; expected an integer >= {low}")
+    t0 = max(na, nb + nk - 1)
+    _check_rows(y.size, t0, na + nb, name, f"na={na}, nb={nb}, nk={nk}")
+    columns = [-_lag(y, i, t0) for i in range(1, na + 1)] + [_lag(u, nk + i, t0) for i in range(nb)]
+    M = np.column_stack(columns + [y[t0:]])
+    scale = _column_scale(M)
+    R = np.linalg.qr(M / scale, mode="r")
+    _check_rank(R, [f"order na={na}, nb={nb}, nk={nk}"], name, labels)
+    return _model(R, scale, np.arange(na + nb), na, nb, nk, dt, y.size - t0)
+
+
+def arx_sweep(y, u, orders=range(1, 16), nk: int = 1, *, dt: float = 1.0, name: str = "data",
+              labels: tuple[str, str] = ("y", "u")) -> ArxSweep:
+    """ARX models with ``na = nb = n`` for every n in ``orders``, from one QR factorization.
+
+    Each model equals :func:`arx` ``(y, u, n, n, nk)`` (same rows, same least-squares problem);
+    the sweep factors the rows common to all orders once and appends each order's extra rows
+    to its leading triangular block (module docstring).
+
+    Parameters
+    ----------
+    y, u : array_like
+    orders : str, int or iterable of int
+        E.g. ``range(1, 16)`` or ``"3:15"``, see :func:`order_range`.
+    nk : int
+        Input delay, ``>= 1`` for the interleaved column order (thesis: 1).
+
+    Returns
+    -------
+    ArxSweep
+    """
+    y, u = _check_signals(y, u, name, labels, dt)
+    orders = order_range(orders)
+    if not isinstance(nk, (int, np.integer)) or nk < 1:
+        raise ConfigError(f"'nk': {nk!r}; expected an integer >= 1 for a sweep")
+    top = orders[-1]
+    first_row = {n: n + nk - 1 for n in orders}  # t0 = max(n, n + nk - 1)
+    _check_rows(y.size, first_row[top], 2 * top, name, f"na=nb={top}, nk={nk}")
+    common = first_row[top]
+    full = np.column_stack(_interleaved(y, u, top, nk, common) + [y[common:]])
+    scale = _column_scale(full)
+    R = np.linalg.qr(full / scale, mode="r")
+    factors = {n: _order_factor(R, scale, y, u, n, nk, first_row[n], common) for n in orders}
+    _check_rank_sweep(factors, name, labels)
+    models = tuple(_model(factors[n][0], factors[n][1], _deinterleave(n), n, n, nk, dt, y.size - first_row[n])
+                   for n in orders)
+    return ArxSweep(orders, models)
+
+
+def _check_signals(y, u, name, labels, dt):
+    y_label, u_label = labels
+    y, u = np.asarray(y, dtype=float), np.asarray(u, dtype=float)
+    if y.ndim != 1 or u.ndim != 1:
+        raise DataError(f"experiment '{name}': '{y_label}' and '{u_label}' must be 1-D, got shapes {y.shape}, {u.shape}")
+    if y.size != u.size:
+        raise DataError(f"experiment '{name}': '{y_label}' has {y.size} samples, '{u_label}' {u.size}; "
+                        "expected equal lengths")
+    for label, values in ((y_label, y), (u_label, u)):
+        if not np.all(np.isfinite(values)):
+            rows = np.flatnonzero(~np.isfinite(values)) + 1
+            raise DataError(f"experiment '{name}': column '{label}' has non-finite samples from row {rows[0]}; "
+                            "expected finite samples")
+    if y.size and np.ptp(u) == 0:
+        raise DataError(f"experiment '{name}': input '{u_label}' is constant ({u[0]:g} at every row), so the "
+                        "ARX regressor is rank deficient; expected an input that excites the system")
+    if not (isinstance(dt, (int, float)) and dt > 0 and math.isfinite(dt)):
+        raise ConfigError(f"'dt': {dt!r}; expected a positive sample time")
+    return y, u
+
+
+def _check_rows(n_samples, t0, n_params, name, orders):
+    rows = n_samples - t0
+    if rows <= n_params:
+        raise DataError(f"experiment '{name}': {n_samples} samples give {max(rows, 0)} regression rows for "
+                        f"{orders}, not more than its {n_params} parameters; expected at least "
+                        f"{t0 + n_params + 1} samples")
+
+
+def _lag(x, lag, t0):
+    return x[t0 - lag: x.size - lag]
+
+
+def _interleaved(y, u, n, nk, t0):
+    columns = []
+    for i in range(1, n + 1):
+        columns += [-_lag(y, i, t0), _lag(u, nk + i - 1, t0)]
+    return columns
+
+
+def _deinterleave(n):
+    """Positions of (a1..an, b1..bn) among interleaved columns (-y1, u1, -y2, u2, ...)."""
+    return np.r_[np.arange(0, 2 * n, 2), np.arange(1, 2 * n, 2)]
+
+
+def _column_scale(M):
+    scale = np.linalg.norm(M, axis=0)
+    scale[scale == 0] = 1.0
+    return scale
+
+
+def _order_factor(R, scale, y, u, n, nk, t0, common):
+    """Triangular factor of order n's own rows: the leading block plus its extra early rows."""
+    p = 2 * n
+    block = np.zeros((p + 1, p + 1))
+    block[:p, :p] = R[:p, :p]
+    block[:p, p] = R[:p, -1]
+    block[p, p] = np.linalg.norm(R[p:, -1])
+    sub_scale = np.r_[scale[:p], scale[-1]]
+    if t0 < common:
+        extra = np.column_stack(_interleaved(y[:common], u[:common], n, nk, t0) + [y[t0:common]])
+        block = np.linalg.qr(np.vstack([block, extra / sub_scale]), mode="r")
+    return block, sub_scale
+
+
+def _rank_margin(R):
+    diag = np.abs(np.diag(R)[:-1])
+    return float(diag.min() / diag.max()) if diag.size else 1.0
+
+
+def _check_rank(R, what, name, labels):
+    margin = _rank_margin(R)
+    if margin <= _RANK_RTOL:
+        raise DataError(f"experiment '{name}': the regressor of {what[0]} is rank deficient (smallest relative "
+                        f"R diagonal {margin:.1e}); the data are explained exactly by a lower order or "
+                        f"'{labels[1]}' does not excite the system; expected a full-rank regressor")
+
+
+def _check_rank_sweep(factors, name, labels):
+    deficient = [n for n, (R, _) in factors.items() if _rank_margin(R) <= _RANK_RTOL]
+    if deficient:
+        supported = [n for n in factors if n < deficient[0]]
+        hint = f"the highest order the data support is {supported[-1]}" if supported else \
+            f"'{labels[1]}' does not excite the system"
+        raise DataError(f"experiment '{name}': the ARX regressor is rank deficient for orders "
+                        f"{', '.join(map(str, deficient))} (noise-free data of a lower order, or too little "
+                        f"excitation); {hint}")
+
+
+def _model(R, scale, perm, na, nb, nk, dt, rows):
+    p = na + nb
+    Rp = R[:p, :p]
+    theta_scaled = scipy.linalg.solve_triangular(Rp, R[:p, p])
+    sse = float(R[p, p] ** 2) * scale[-1] ** 2
+    theta = theta_scaled * scale[-1] / scale[:p]
+    Rinv = scipy.linalg.solve_triangular(Rp, np.eye(p))
+    variance = sse / (rows - p)
+    cov = variance * (Rinv @ Rinv.T) / np.outer(scale[:p], scale[:p])
+    theta, cov = theta[perm], cov[np.ix_(perm, perm)]
+    return ArxModel(na=na, nb=nb, nk=nk, dt=float(dt), a=np.r_[1.0, theta[:na]], b=theta[na:].copy(),
+                    loss=sse / rows, noise_variance=variance, covariance=cov, rows=rows,
+                    rank_margin=_rank_margin(R[: p + 1, : p + 1]))

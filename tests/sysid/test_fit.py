@@ -1,0 +1,71 @@
+"""Fit (4.3) and compare with MATLAB semantics (simulation from the input, zero initial state)."""
+
+import control
+import numpy as np
+import pytest
+import scipy.signal
+
+from ilcbase.errors import DataError, ModelError
+from sysid.fit import Comparison, compare, fit_percent, simulate
+from sysid.record import Record
+
+
+def test_fit_is_equation_4_3():
+    y = np.array([1.0, 2.0, 4.0, 3.0])
+    yhat = np.array([1.5, 2.0, 3.0, 3.0])
+    expected = (1 - np.sqrt(0.25 + 1.0) / np.linalg.norm(y - 2.5)) * 100
+    assert fit_percent(y, yhat) == pytest.approx(expected, rel=1e-14)
+    assert fit_percent(y, y) == 100.0
+    assert fit_percent(y, np.full(4, 2.5)) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_fit_errors():
+    with pytest.raises(DataError, match=r"fit: 'y' has shape \(3,\), 'yhat' \(2,\); expected equal 1-D shapes"):
+        fit_percent([1, 2, 3], [1, 2])
+    with pytest.raises(DataError, match=r"the measured output is constant, so \(4.3\) divides by zero"):
+        fit_percent([1, 1, 1], [1, 2, 3])
+    with pytest.raises(DataError, match=r"non-finite samples; expected finite samples"):
+        fit_percent([1, 2, 3], [1, np.inf, 3])
+
+
+def _record(model, n=400):
+    rng = np.random.default_rng(8)
+    r = np.repeat(rng.choice([-15.0, 15.0], n // 40), 40)
+    y = simulate(model, r)
+    return Record(t=np.arange(n) * 0.004, r=r, u=np.zeros(n), y=y, dt=0.004, name="val.csv")
+
+
+def test_compare_simulates_from_the_input_not_one_step_ahead():
+    T = control.tf([0.0, 0.05, 0.03], [1.0, -1.2, 0.4], 0.004)
+    rec = _record(T)
+    assert compare(T, rec).fit == pytest.approx(100.0, abs=1e-9)
+    # a model with the right one-step structure but another gain is penalised over the whole run
+    wrong = control.tf([0.0, 0.05, 0.03 * 1.1], [1.0, -1.2, 0.4], 0.004)
+    result = compare(wrong, rec)
+    expected = fit_percent(rec.y, scipy.signal.lfilter([0.0, 0.05, 0.033], [1.0, -1.2, 0.4], rec.r))
+    assert result.fit == pytest.approx(expected, rel=1e-12)
+    y, r = rec.y, rec.r
+    one_step = np.r_[y[:2], 1.2 * y[1:-1] - 0.4 * y[:-2] + 0.05 * r[1:-1] + 0.033 * r[:-2]]
+    assert result.fit < fit_percent(y, one_step) - 2  # prediction would hide the gain error
+    assert result.input == "r" and result.record == "val.csv"
+
+
+def test_simulate_state_space_equals_transfer_function():
+    T = control.tf([0.0, 0.05, 0.03], [1.0, -1.2, 0.4], 0.004)
+    u = np.random.default_rng(0).standard_normal(300)
+    np.testing.assert_allclose(simulate(control.ss(T), u), simulate(T, u), rtol=1e-10, atol=1e-12)
+
+
+def test_compare_checks_the_sample_time():
+    T = control.tf([0.05], [1.0, -0.9], 0.01)
+    with pytest.raises(ModelError, match=r"'model': sample time 0.01 s; expected the record's dt = 0.004 s"):
+        compare(T, _record(control.tf([0.05], [1.0, -0.9], 0.004)))
+    with pytest.raises(ModelError, match=r"'model': continuous; expected a discrete system"):
+        simulate(control.tf([1], [1, 1]), np.ones(3))
+
+
+def test_comparison_round_trip():
+    T = control.tf([0.0, 0.05], [1.0, -0.9], 0.004)
+    result = compare(T, _record(T))
+    back = Comparison.from_dict(result.to_dict())
+    assert back.to_dict() == result.to_dict()
