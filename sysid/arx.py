@@ -28,6 +28,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import control
 import numpy as np
 import scipy.linalg
+import scipy.linalg.lapack
 
 from ilcbase.errors import ConfigError, DataError
 
@@ -187,9 +188,7 @@ def arx(y, u, na: int, nb: int, nk: int = 1, *, dt: float = 1.0, name: str = "da
     t0 = max(na, nb + nk - 1)
     _check_rows(y.size, t0, na + nb, name, f"na={na}, nb={nb}, nk={nk}")
     columns = [-_lag(y, i, t0) for i in range(1, na + 1)] + [_lag(u, nk + i, t0) for i in range(nb)]
-    M = np.column_stack(columns + [y[t0:]])
-    scale = _column_scale(M)
-    R = np.linalg.qr(M / scale, mode="r")
+    R, scale = _triangular_factor(columns + [y[t0:]])
     _check_rank(R, [f"order na={na}, nb={nb}, nk={nk}"], name, labels)
     return _model(R, scale, np.arange(na + nb), na, nb, nk, dt, y.size - t0)
 
@@ -222,9 +221,7 @@ def arx_sweep(y, u, orders=range(1, 16), nk: int = 1, *, dt: float = 1.0, name: 
     first_row = {n: n + nk - 1 for n in orders}  # t0 = max(n, n + nk - 1)
     _check_rows(y.size, first_row[top], 2 * top, name, f"na=nb={top}, nk={nk}")
     common = first_row[top]
-    full = np.column_stack(_interleaved(y, u, top, nk, common) + [y[common:]])
-    scale = _column_scale(full)
-    R = np.linalg.qr(full / scale, mode="r")
+    R, scale = _triangular_factor(_interleaved(y, u, top, nk, common) + [y[common:]])
     factors = {n: _order_factor(R, scale, y, u, n, nk, first_row[n], common) for n in orders}
     _check_rank_sweep(factors, name, labels)
     models = tuple(_model(factors[n][0], factors[n][1], _deinterleave(n), n, n, nk, dt, y.size - first_row[n])
@@ -277,10 +274,27 @@ def _deinterleave(n):
     return np.r_[np.arange(0, 2 * n, 2), np.arange(1, 2 * n, 2)]
 
 
-def _column_scale(M):
-    scale = np.linalg.norm(M, axis=0)
+def _triangular_factor(columns):
+    """R of the column-equilibrated matrix [columns] by Householder QR, and the column scales.
+
+    The matrix is filled column by column into Fortran order and factored in place by LAPACK
+    dgeqrf, which avoids the copies of ``numpy.linalg.qr`` (half the time of a large sweep).
+    """
+    M = np.empty((columns[0].size, len(columns)), order="F")
+    for j, column in enumerate(columns):
+        M[:, j] = column
+    return _qr_r(M)
+
+
+def _qr_r(M):
+    scale = np.sqrt(np.einsum("ij,ij->j", M, M))
     scale[scale == 0] = 1.0
-    return scale
+    M /= scale
+    qr, _, _, info = scipy.linalg.lapack.dgeqrf(M, overwrite_a=True)
+    if info != 0:
+        raise DataError(f"QR factorization failed (LAPACK dgeqrf info {info})")
+    width = M.shape[1]
+    return np.triu(qr[:width, :width]), scale
 
 
 def _order_factor(R, scale, y, u, n, nk, t0, common):
@@ -292,8 +306,10 @@ def _order_factor(R, scale, y, u, n, nk, t0, common):
     block[p, p] = np.linalg.norm(R[p:, -1])
     sub_scale = np.r_[scale[:p], scale[-1]]
     if t0 < common:
-        extra = np.column_stack(_interleaved(y[:common], u[:common], n, nk, t0) + [y[t0:common]])
-        block = np.linalg.qr(np.vstack([block, extra / sub_scale]), mode="r")
+        extra = np.column_stack(_interleaved(y[:common], u[:common], n, nk, t0) + [y[t0:common]]) / sub_scale
+        stacked = np.asfortranarray(np.vstack([block, extra]))
+        qr, _, _, _ = scipy.linalg.lapack.dgeqrf(stacked, overwrite_a=True)
+        block = np.triu(qr[: p + 1, : p + 1])
     return block, sub_scale
 
 
@@ -323,11 +339,11 @@ def _check_rank_sweep(factors, name, labels):
 
 def _model(R, scale, perm, na, nb, nk, dt, rows):
     p = na + nb
-    Rp = R[:p, :p]
-    theta_scaled = scipy.linalg.solve_triangular(Rp, R[:p, p])
+    Rp = np.asfortranarray(R[:p, :p])
+    theta_scaled, _ = scipy.linalg.lapack.dtrtrs(Rp, R[:p, p])
     sse = float(R[p, p] ** 2) * scale[-1] ** 2
     theta = theta_scaled * scale[-1] / scale[:p]
-    Rinv = scipy.linalg.solve_triangular(Rp, np.eye(p))
+    Rinv, _ = scipy.linalg.lapack.dtrtri(Rp)
     variance = sse / (rows - p)
     cov = variance * (Rinv @ Rinv.T) / np.outer(scale[:p], scale[:p])
     theta, cov = theta[perm], cov[np.ix_(perm, perm)]
