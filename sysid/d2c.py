@@ -19,6 +19,7 @@ the exact inverse of python-control's ``c2d(..., "tustin", prewarp_frequency=w0)
 from __future__ import annotations
 
 import math
+import warnings
 
 import control
 import numpy as np
@@ -124,11 +125,19 @@ def _zoh_inverse(A, B, C, D, T, negative_real):
     return _zoh_inverse_with_pairs(A, B, C, D, T)
 
 
+def _logm(M):
+    # scipy warns when its own error estimate exceeds ~1e-14; the callers verify expm(log) = M
+    # to _CHECK_RTOL themselves, which is the check that matters here.
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="logm result may be inaccurate")
+        return scipy.linalg.logm(M)
+
+
 def _log_block(A, B, T):
     """Ac, Bc from the principal logarithm of [[A, B], [0, I]] (no negative real eigenvalues)."""
     n, m = B.shape
     M = np.block([[A, B], [np.zeros((m, n)), np.eye(m)]])
-    L = scipy.linalg.logm(M)
+    L = _logm(M)
     if np.iscomplexobj(L):
         if np.max(np.abs(L.imag)) > _CHECK_RTOL * max(1.0, np.max(np.abs(L.real))):
             raise ModelError("'sys': ZOH d2c: the matrix logarithm is complex; a pole lies too close to the "
@@ -151,10 +160,9 @@ def _zoh_inverse_with_pairs(A, B, C, D, T):
     Binv = np.linalg.solve(V, Z.T @ B)
     Cw = C @ Z @ V
     N, Bn, Cn = S11, Binv[:k], Cw[:, :k]
-    logN = scipy.linalg.logm(-N)
-    logN = np.real_if_close(logN, tol=1e6)
-    if np.iscomplexobj(logN):
-        raise ModelError("'sys': ZOH d2c: no real logarithm for the negative-real poles; use method='tustin'")
+    logN = np.real_if_close(_logm(-N), tol=1e6)
+    if np.iscomplexobj(logN) or np.max(np.abs(scipy.linalg.expm(logN) + N)) > _CHECK_RTOL * max(1.0, np.max(np.abs(N))):
+        raise ModelError("'sys': ZOH d2c: no accurate real logarithm for the negative-real poles; use method='tustin'")
     I = np.eye(k)
     Aneg = np.block([[logN, -math.pi * I], [math.pi * I, logN]]) / T
     Dneg = np.block([[N, np.zeros((k, k))], [np.zeros((k, k)), N]])
