@@ -6,6 +6,7 @@ from .uncertainty import perturbed_plant
 from .lft import lft_lower, lft_upper
 from .blocks import BlockStructure, block_structure
 from .mussv import MussvResult, mussv, structured_singular_value
+from .hinf import HinfResult, check_hinf_assumptions, hinf_norm, hinf_synthesis, hinfsyn
 
 __all__ = [
     "parse_tf",
@@ -22,4 +23,10 @@ __all__ = [
     "MussvResult",
     "mussv",
     "structured_singular_value",
+    # H-infinity synthesis (the K-step)
+    "HinfResult",
+    "hinf_synthesis",
+    "hinfsyn",
+    "check_hinf_assumptions",
+    "hinf_norm",
 ]

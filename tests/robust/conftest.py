@@ -1,5 +1,8 @@
 """Test fixtures of tests/robust.
 
+``thesis_mq``: M_Q of thesis eq. (5.8) built state by state for the synthesis tests
+(H-infinity, D-K iteration), independently of the library's own construction.
+
 ``lmi_upper_bound``: an independent reference for the D-scaled upper bound of mu, the LMI
 (GEVP) form solved by cvxpy:
 
@@ -16,11 +19,13 @@ from __future__ import annotations
 
 import warnings
 
+import control
 import cvxpy as cp
 import numpy as np
 import pytest
 import scipy.optimize
 
+import ilcdata
 from robust.blocks import block_structure
 
 _TRACE_CAP = 1e3
@@ -74,3 +79,32 @@ def _margin_problem(M: np.ndarray, structure):
     lmi = gamma * Xr - M.conj().T @ Xl @ M
     constraints = [0.5 * (lmi + lmi.H) >> s * np.eye(q), Xr >> np.eye(q), cp.real(cp.trace(Xr)) <= _TRACE_CAP * q]
     return cp.Problem(cp.Maximize(s), constraints), gamma
+
+
+def thesis_mq_by_hand(plant="thesis-g2r", w1="thesis-w1", w2="thesis-w2"):
+    """M_Q of thesis eq. (5.8) for a stable plant (N1 = Gn, N2 = 1, X = 0, Y = 1), built here
+    state by state, independently of the library's own construction.
+
+    Inputs [w1 (from Delta), w2 (performance), u (= Q's output)], outputs
+    [z1 = W2 u, z2 = W1 (w2 - w1 - u), y = Gn (w2 - w1)].
+    """
+    G, W1, W2 = (control.ss(ilcdata.load_model(n)) for n in (plant, w1, w2))
+    ng, n1, n2 = G.nstates, W1.nstates, W2.nstates
+    n = ng + n1 + n2
+    A = np.zeros((n, n))
+    A[:ng, :ng], A[ng:ng + n1, ng:ng + n1], A[ng + n1:, ng + n1:] = G.A, W1.A, W2.A
+    B = np.zeros((n, 3))
+    B[:ng, [0]], B[:ng, [1]] = -G.B, G.B
+    B[ng:ng + n1, [0]], B[ng:ng + n1, [1]], B[ng:ng + n1, [2]] = -W1.B, W1.B, -W1.B
+    B[ng + n1:, [2]] = W2.B
+    C = np.zeros((3, n))
+    D = np.zeros((3, 3))
+    C[0, ng + n1:], D[0, 2] = W2.C[0], W2.D[0, 0]
+    C[1, ng:ng + n1], D[1] = W1.C[0], W1.D[0, 0] * np.array([-1.0, 1.0, -1.0])
+    C[2, :ng], D[2, :2] = G.C[0], G.D[0, 0] * np.array([-1.0, 1.0])
+    return control.ss(A, B, C, D)
+
+
+@pytest.fixture(scope="session")
+def thesis_mq():
+    return thesis_mq_by_hand()

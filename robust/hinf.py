@@ -1,0 +1,384 @@
+"""H-infinity synthesis of an output-feedback controller (the K-step of D-K iteration).
+
+The controller comes from SLICOT's SB10AD (Glover-Doyle formulas with loop shifting, via
+``slycot.sb10ad``) called for one gamma at a time; the optimal gamma is bracketed and
+bisected here, so the tolerance is ours and stated, and no search starts from 1e100.
+Every gamma counts as achieved only after the closed loop ``F_l(P, K)`` has been rebuilt
+from ``P`` and ``K``, found stable, and its H-infinity norm (SLICOT AB13DD) found <= gamma.
+
+References: Glover & Doyle (1988), "State-space formulae for all stabilizing controllers
+that satisfy an H-infinity norm bound"; Zhou, Doyle & Glover, *Robust and Optimal Control*
+(1996), sec. 14.5 (assumptions A1-A4) and 17.1 (loop shifting); Skogestad & Postlethwaite,
+*Multivariable Feedback Control*, 2nd ed. (2005), sec. 9.3.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import control
+import numpy as np
+import scipy.linalg
+import slycot
+from slycot.exceptions import SlycotArithmeticError
+
+from ilcbase.artifacts import decode_system, encode_system
+from ilcbase.errors import AssumptionError, ConfigError, DesignError, ModelError
+from ilcbase.lti import as_statespace, is_continuous
+
+__all__ = ["HinfResult", "hinf_synthesis", "hinfsyn", "check_hinf_assumptions", "hinf_norm"]
+
+# SB10AD info codes: 6, 7, 8, 12 mean "gamma too small"; 9 and 11 are singular loop-shift
+# matrices, which also happen only for gamma close to or below the optimum.
+_INFEASIBLE_INFO = frozenset({6, 7, 8, 9, 11, 12})
+_SQRT_EPS = math.sqrt(np.finfo(float).eps)
+# A recomputed closed-loop norm may exceed gamma by rounding only.
+_NORM_SLACK = 1e-7
+_GROWTH = 4.0
+
+
+@dataclass(frozen=True)
+class HinfResult:
+    """An H-infinity controller with the evidence that it achieves its bound.
+
+    Attributes
+    ----------
+    controller : StateSpace
+        K, from the measurements (last ``nmeas`` outputs of P) to the controls (last ``ncon``
+        inputs of P).
+    closed_loop : StateSpace
+        ``F_l(P, K)`` rebuilt from P and K (not SB10AD's own closed loop).
+    gamma : float
+        The bound K was built for; ``achieved_norm <= gamma``.
+    gamma_lower : float
+        The largest gamma proved infeasible (SB10AD found no admissible controller), or the
+        Parrott lower bound from D11 when no tried gamma failed. The optimum lies in
+        ``[gamma_lower, gamma]``.
+    rtol : float
+        Relative bisection tolerance: ``gamma / gamma_lower - 1 <= rtol`` unless the search
+        reached ``gamma_lower == 0``.
+    achieved_norm : float
+        ``||F_l(P, K)||_inf`` computed by AB13DD on the rebuilt closed loop.
+    peak_frequency : float
+        Frequency (rad/s) of that norm.
+    stability_margin : float
+        ``-max Re(eig)`` of the closed-loop state matrix (> 0).
+    rcond : tuple of 4 floats
+        SB10AD's reciprocal condition numbers (control and measurement transformations,
+        X- and Y-Riccati equations) for the returned controller.
+    evaluations : int
+        Number of SB10AD calls the search made.
+    """
+
+    controller: control.StateSpace
+    closed_loop: control.StateSpace
+    gamma: float
+    gamma_lower: float
+    rtol: float
+    achieved_norm: float
+    peak_frequency: float
+    stability_margin: float
+    rcond: tuple
+    evaluations: int
+
+    def to_dict(self) -> dict:
+        """JSON-able form; :meth:`from_dict` restores it exactly."""
+        return {
+            "controller": encode_system(self.controller),
+            "closed_loop": encode_system(self.closed_loop),
+            "gamma": self.gamma,
+            "gamma_lower": self.gamma_lower,
+            "rtol": self.rtol,
+            "achieved_norm": self.achieved_norm,
+            "peak_frequency": self.peak_frequency,
+            "stability_margin": self.stability_margin,
+            "rcond": list(self.rcond),
+            "evaluations": self.evaluations,
+        }
+
+    @classmethod
+    def from_dict(cls, record: dict) -> "HinfResult":
+        fields = dict(record)
+        fields["controller"] = decode_system(record["controller"], "HinfResult.controller")
+        fields["closed_loop"] = decode_system(record["closed_loop"], "HinfResult.closed_loop")
+        fields["rcond"] = tuple(float(x) for x in record["rcond"])
+        return cls(**fields)
+
+
+def hinf_synthesis(
+    P,
+    nmeas: int,
+    ncon: int,
+    *,
+    gamma_range: tuple[float, float] | None = None,
+    rtol: float = 1e-3,
+    gamma_max: float = 1e8,
+) -> HinfResult:
+    """Near-optimal H-infinity output-feedback controller for a generalized plant.
+
+    Minimizes ``||F_l(P, K)||_inf`` over stabilizing K by bisection on gamma, each step one
+    SB10AD solution (Glover & Doyle 1988; Zhou, Doyle & Glover 1996, thm. 17.1).
+
+    Parameters
+    ----------
+    P : StateSpace or TransferFunction
+        Continuous generalized plant; inputs ``[w; u]``, outputs ``[z; y]``.
+    nmeas, ncon : int
+        Number of measurements y (last outputs) and controls u (last inputs).
+    gamma_range : (float, float), optional
+        A guess ``(low, high)`` for the optimal gamma, e.g. from the previous D-K iteration.
+        The search widens it when it does not bracket the optimum, so a poor guess costs
+        SB10AD calls, not correctness. Default: from the D11 lower bound and 1.
+    rtol : float
+        Relative tolerance of the bisection on gamma, in (0, 1).
+    gamma_max : float
+        Give up (DesignError) when no gamma up to this value is achievable.
+
+    Returns
+    -------
+    HinfResult
+
+    Raises
+    ------
+    AssumptionError
+        When an assumption A1-A4 fails; the message says what it means and the remedy.
+    DesignError
+        When no stabilizing controller reaches ``gamma_max``.
+    """
+    P = as_statespace(P, "P")
+    _check_problem(P, nmeas, ncon)
+    rtol = _check_rtol(rtol)
+    check_hinf_assumptions(P, nmeas, ncon)
+    low, high = _initial_bracket(P, nmeas, ncon, gamma_range)
+    return _bisect(_balanced(P), nmeas, ncon, low, high, rtol, float(gamma_max))
+
+
+hinfsyn = hinf_synthesis
+
+
+def check_hinf_assumptions(P, nmeas: int, ncon: int) -> None:
+    """Check the standard H-infinity assumptions A1-A4 and raise on the first violation.
+
+    A1: (A, B2) stabilizable and (C2, A) detectable; A2: D12 full column rank and D21 full
+    row rank; A3/A4: P12 and P21 have no zeros on the imaginary axis (Zhou, Doyle & Glover
+    1996, sec. 14.1). Each error names the assumption, its physical meaning, and the usual
+    remedy.
+    """
+    P = as_statespace(P, "P")
+    _check_problem(P, nmeas, ncon)
+    A, B1, B2, C1, C2, D11, D12, D21, D22 = _partition(P, nmeas, ncon)
+    _check_stabilizable(A, B2)
+    _check_stabilizable(A.T, C2.T, detect=True)
+    _check_rank_d12(D12, P)
+    _check_rank_d21(D21, P)
+    _check_axis_zeros(A, B2, C1, D12, "A3", "P12 (controls -> performance outputs)")
+    _check_axis_zeros(A.T, C2.T, B1.T, D21.T, "A4", "P21 (disturbances -> measurements)")
+
+
+def hinf_norm(sys) -> tuple[float, float]:
+    """H-infinity norm of a stable continuous system and its peak frequency (SLICOT AB13DD)."""
+    sys = as_statespace(sys, "sys")
+    if sys.nstates == 0:
+        return float(np.linalg.norm(sys.D, 2)), 0.0
+    n, m, p = sys.nstates, sys.ninputs, sys.noutputs
+    gpeak, fpeak = slycot.ab13dd(
+        "C", "I", "S", "D", n, m, p, sys.A, np.eye(n), sys.B, sys.C, sys.D, 1e-10
+    )
+    return float(gpeak), float(fpeak)
+
+
+def _check_problem(P, nmeas, ncon) -> None:
+    if not is_continuous(P):
+        raise ModelError(f"'P': expected a continuous-time generalized plant, got dt={P.dt}")
+    for name, value in (("nmeas", nmeas), ("ncon", ncon)):
+        if not isinstance(value, (int, np.integer)) or value < 1:
+            raise ConfigError(f"'{name}': expected a positive integer, got {value!r}")
+    if nmeas >= P.noutputs or ncon >= P.ninputs:
+        raise ModelError(
+            f"'P' has {P.noutputs} outputs and {P.ninputs} inputs; nmeas={nmeas} and ncon={ncon} "
+            "must leave at least one performance output and one disturbance input"
+        )
+    if not np.all(np.isfinite(np.concatenate([np.ravel(P.A), np.ravel(P.B), np.ravel(P.C), np.ravel(P.D)]))):
+        raise ModelError("'P': state-space matrices contain NaN or infinite entries")
+
+
+def _check_rtol(rtol) -> float:
+    if not (isinstance(rtol, (int, float)) and 0.0 < rtol < 1.0):
+        raise ConfigError(f"'rtol': expected a relative tolerance in (0, 1), got {rtol!r}")
+    return float(rtol)
+
+
+def _partition(P, nmeas, ncon):
+    nz, nw = P.noutputs - nmeas, P.ninputs - ncon
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (P.A, P.B, P.C, P.D))
+    return (A, B[:, :nw], B[:, nw:], C[:nz], C[nz:], D[:nz, :nw], D[:nz, nw:], D[nz:, :nw], D[nz:, nw:])
+
+
+def _check_stabilizable(A, B, detect=False) -> None:
+    n = A.shape[0]
+    scale = max(1.0, np.linalg.norm(np.hstack([A, B]), 2))
+    for lam in np.linalg.eigvals(A):
+        if lam.real < -_SQRT_EPS * max(1.0, abs(lam)):
+            continue
+        pbh = np.hstack([A - lam * np.eye(n), B])
+        if scipy.linalg.svdvals(pbh)[-1] <= _SQRT_EPS * scale:
+            if detect:
+                raise AssumptionError(
+                    f"violation of assumption A1 (detectability of (C2, A)): the mode at s = {lam:.6g} "
+                    "is not stable and not seen by the measurements, so no controller can stabilize it. "
+                    "Usually a weight with a pole on the imaginary axis sits outside the loop; "
+                    "remedy: move that pole slightly into the left half-plane (e.g. s + 1e-4 instead of s)"
+                )
+            raise AssumptionError(
+                f"violation of assumption A1 (stabilizability of (A, B2)): the mode at s = {lam:.6g} "
+                "is not stable and cannot be moved by the control inputs. Usually a weight with a pole "
+                "on the imaginary axis sits outside the loop; remedy: move that pole slightly into the "
+                "left half-plane (e.g. s + 1e-4 instead of s)"
+            )
+
+
+def _check_rank_d12(D12, P) -> None:
+    sv = scipy.linalg.svdvals(D12) if D12.size else np.zeros(0)
+    if D12.shape[0] < D12.shape[1] or sv.size == 0 or sv[-1] <= _SQRT_EPS * max(1.0, np.abs(P.D).max()):
+        raise AssumptionError(
+            f"violation of assumption A2: D12 ({D12.shape[0]}x{D12.shape[1]}, singular values "
+            f"{np.array2string(sv, precision=3)}) must have full column rank: every control input "
+            "needs a nonzero penalty at infinite frequency, or the optimal controller has infinite "
+            "bandwidth. Remedy: add a small weight on the control signal, e.g. a performance output 1e-3*u"
+        )
+
+
+def _check_rank_d21(D21, P) -> None:
+    sv = scipy.linalg.svdvals(D21) if D21.size else np.zeros(0)
+    if D21.shape[1] < D21.shape[0] or sv.size == 0 or sv[-1] <= _SQRT_EPS * max(1.0, np.abs(P.D).max()):
+        raise AssumptionError(
+            f"violation of assumption A2: D21 ({D21.shape[0]}x{D21.shape[1]}, singular values "
+            f"{np.array2string(sv, precision=3)}) must have full row rank: every measurement must "
+            "carry noise at infinite frequency, or the optimal controller would differentiate it "
+            "perfectly. Remedy: add a small sensor-noise weight, e.g. a disturbance 1e-3*n added to "
+            "each measurement"
+        )
+
+
+def _check_axis_zeros(A, B, C, D, label, what) -> None:
+    n, m = B.shape
+    p = C.shape[0]
+    if n == 0:
+        return
+    nu, *_rest, Af, Bf = slycot.ab08nd(n, m, p, A, B, C, D, equil="S")
+    if nu == 0:
+        return
+    zeros = scipy.linalg.eigvals(Af[:nu, :nu], Bf[:nu, :nu])
+    zeros = zeros[np.isfinite(zeros)]
+    on_axis = zeros[np.abs(zeros.real) <= _SQRT_EPS * np.maximum(1.0, np.abs(zeros))]
+    if on_axis.size:
+        z = on_axis[np.argmin(np.abs(on_axis))]
+        raise AssumptionError(
+            f"violation of assumption {label}: {what} has a zero at s = {z:.6g} on the imaginary axis, "
+            f"so at {abs(z.imag):.6g} rad/s the signals cannot be influenced (usually an integrator or "
+            "a notch in a weight). Remedy: shift that weight's pole or zero slightly into the left "
+            "half-plane, e.g. s + 1e-4 instead of s"
+        )
+
+
+def _parrott_bound(P, nmeas, ncon) -> float:
+    """gamma_opt >= max(||U12perp' D11||, ||D11 V21perp||) (Zhou, Doyle & Glover, sec. 17.2)."""
+    _, _, _, _, _, D11, D12, D21, _ = _partition(P, nmeas, ncon)
+    u_perp = scipy.linalg.null_space(D12.T)
+    v_perp = scipy.linalg.null_space(D21)
+    left = np.linalg.norm(u_perp.T @ D11, 2) if u_perp.size else 0.0
+    right = np.linalg.norm(D11 @ v_perp, 2) if v_perp.size else 0.0
+    return float(max(left, right))
+
+
+def _initial_bracket(P, nmeas, ncon, gamma_range):
+    floor = _parrott_bound(P, nmeas, ncon)
+    if gamma_range is None:
+        return floor, max(1.0, 2.0 * floor)
+    try:
+        low, high = (float(g) for g in gamma_range)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"'gamma_range': expected (low, high), got {gamma_range!r}") from exc
+    if not (np.isfinite(low) and np.isfinite(high) and 0.0 <= low < high):
+        raise ConfigError(f"'gamma_range': expected finite 0 <= low < high, got {gamma_range!r}")
+    return max(low, floor), max(high, 1.0001 * max(low, floor))
+
+
+def _balanced(P) -> control.StateSpace:
+    """Diagonal state scaling (SLICOT TB01ID); the transfer function is unchanged."""
+    if P.nstates == 0:
+        return P
+    _, A, B, C, _ = slycot.tb01id(P.nstates, P.ninputs, P.noutputs, 0.0, P.A, P.B, P.C, job="A")
+    return control.ss(A, B, C, P.D)
+
+
+class _Search:
+    """SB10AD calls at single gammas, each verified on the rebuilt closed loop."""
+
+    def __init__(self, P, nmeas, ncon):
+        self.P, self.nmeas, self.ncon = P, nmeas, ncon
+        self.evaluations = 0
+
+    def attempt(self, gamma):
+        """(K, closed loop, norm, peak, margin, rcond) if gamma is achieved, else None."""
+        P = self.P
+        self.evaluations += 1
+        try:
+            out = slycot.sb10ad(P.nstates, P.ninputs, P.noutputs, self.ncon, self.nmeas, gamma,
+                                P.A, P.B, P.C, P.D, job=4)
+        except SlycotArithmeticError as exc:
+            if exc.info in _INFEASIBLE_INFO:
+                return None
+            raise DesignError(f"SB10AD failed at gamma={gamma:.6g} (info {exc.info}): {exc}") from exc
+        K = control.ss(out[1], out[2], out[3], out[4])
+        N = P.lft(K, ny=self.nmeas, nu=self.ncon)
+        margin = -float(np.max(np.linalg.eigvals(N.A).real)) if N.nstates else np.inf
+        if not margin > 0.0:
+            return None
+        norm, peak = hinf_norm(N)
+        if not norm <= gamma * (1.0 + _NORM_SLACK):
+            return None
+        return K, N, norm, peak, margin, tuple(float(r) for r in out[-1])
+
+
+def _bisect(P, nmeas, ncon, low, high, rtol, gamma_max) -> HinfResult:
+    search = _Search(P, nmeas, ncon)
+    best = search.attempt(high)
+    while best is None:
+        low, high = high, high * _GROWTH
+        if high > gamma_max:
+            raise DesignError(
+                f"no stabilizing controller achieves ||F_l(P, K)||_inf <= {gamma_max:.3g}; "
+                "check the weights (they must be stable) and the plant's scaling"
+            )
+        best = search.attempt(high)
+    low = _lower_end(search, low, high, rtol)
+    if low[1] is not None:
+        best, high = low[1], low[2]
+    low = low[0]
+    while low > 0.0 and high / low - 1.0 > rtol:
+        mid = math.sqrt(low * high)
+        trial = search.attempt(mid)
+        if trial is None:
+            low = mid
+        else:
+            best, high = trial, mid
+    K, N, norm, peak, margin, rcond = best
+    return HinfResult(K, N, float(high), float(low), rtol, norm, peak, margin, rcond, search.evaluations)
+
+
+def _lower_end(search, low, high, rtol):
+    """Move the low end down until it is infeasible: (low, better result or None, its gamma)."""
+    found, found_gamma = None, high
+    if low > 0.0 and high / low - 1.0 <= rtol:
+        return low, None, high
+    trial_gamma = low if low > 0.0 else high / _GROWTH
+    while True:
+        trial = search.attempt(trial_gamma)
+        if trial is None:
+            return trial_gamma, found, found_gamma
+        found, found_gamma = trial, trial_gamma
+        if trial_gamma < 1e-12 * high:
+            return 0.0, found, found_gamma
+        trial_gamma /= _GROWTH
