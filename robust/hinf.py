@@ -27,6 +27,8 @@ from ilcbase.artifacts import decode_system, encode_system
 from ilcbase.errors import AssumptionError, ConfigError, DesignError, ModelError
 from ilcbase.lti import as_statespace, is_continuous
 
+from .lft import lft_lower
+
 __all__ = ["HinfResult", "hinf_synthesis", "hinfsyn", "check_hinf_assumptions", "hinf_norm"]
 
 # SB10AD info codes: 6, 7, 8, 12 mean "gamma too small"; 9 and 11 are singular loop-shift
@@ -332,7 +334,7 @@ class _Search:
                 return None
             raise DesignError(f"SB10AD failed at gamma={gamma:.6g} (info {exc.info}): {exc}") from exc
         K = control.ss(out[1], out[2], out[3], out[4])
-        N = P.lft(K, ny=self.nmeas, nu=self.ncon)
+        N = lft_lower(P, K)
         margin = -float(np.max(np.linalg.eigvals(N.A).real)) if N.nstates else np.inf
         if not margin > 0.0:
             return None
