@@ -7,6 +7,8 @@ from .lft import lft_lower, lft_upper
 from .blocks import BlockStructure, block_structure
 from .mussv import MussvResult, mussv, structured_singular_value
 from .hinf import HinfResult, check_hinf_assumptions, hinf_norm, hinf_synthesis, hinfsyn
+from .dfit import MagnitudeFit, fit_magnitude, fitmagfrd
+from .export import DiscreteController, c2d, discretize, export_controller, read_export, read_mat
 
 __all__ = [
     "parse_tf",
@@ -29,4 +31,15 @@ __all__ = [
     "hinfsyn",
     "check_hinf_assumptions",
     "hinf_norm",
+    # D-fit
+    "MagnitudeFit",
+    "fit_magnitude",
+    "fitmagfrd",
+    # export for a real-time target
+    "DiscreteController",
+    "discretize",
+    "c2d",
+    "export_controller",
+    "read_export",
+    "read_mat",
 ]
