@@ -52,6 +52,8 @@ __all__ = [
 ]
 
 SCHEMA_VERSION = 1
+_UMASK = os.umask(0o022)
+os.umask(_UMASK)  # read the process umask: mkstemp creates 0600 files, artifacts should not be private
 _VERSIONED = ("ilc-toolkit", "numpy", "scipy", "control", "slycot", "cvxpy", "matplotlib")
 
 
@@ -70,6 +72,7 @@ def atomic_write(path: str | os.PathLike, mode: str = "w") -> Iterator[io.IOBase
             yield handle
             handle.flush()
             os.fsync(handle.fileno())
+        os.chmod(tmp, 0o666 & ~_UMASK)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

@@ -72,6 +72,13 @@ def test_atomic_write_keeps_old_content_when_writer_fails(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["out.json"]
 
 
+def test_atomic_write_gives_umask_permissions_not_private_temp_ones(tmp_path):
+    import ilcbase.artifacts as artifacts
+    with artifacts.atomic_write(tmp_path / "a.txt") as handle:
+        handle.write("x")
+    assert (tmp_path / "a.txt").stat().st_mode & 0o777 == 0o666 & ~artifacts._UMASK != 0o600
+
+
 @pytest.mark.parametrize(
     "sys",
     [
