@@ -23,7 +23,6 @@ from dataclasses import asdict, dataclass
 from typing import Any, Mapping
 
 import control
-import numpy as np
 
 from ilcbase.artifacts import decode_system, encode_system
 from ilcbase.errors import ConfigError, DesignError

@@ -217,7 +217,7 @@ def _read_mat(path: Path, variables: dict[str, str], dt: float | None) -> dict[s
 
     try:
         content = scipy.io.loadmat(path)
-    except (ValueError, NotImplementedError, OSError) as exc:
+    except (scipy.io.matlab.MatReadError, ValueError, NotImplementedError, OSError) as exc:
         raise DataError(f"experiment '{path.name}': cannot read as MATLAB file ({exc}); "
                         "MATLAB v7.3 files must be saved with -v7") from exc
     available = sorted(k for k in content if not k.startswith("__"))

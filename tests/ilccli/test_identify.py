@@ -103,3 +103,9 @@ def test_bundled_and_records_together_is_an_error(tmp_path, capsys):
     assert "'--bundled' replaces the record arguments" in capsys.readouterr().err
     assert main(["identify", str(est)]) == 2
     assert "expected an estimation record and '--validate VAL'" in capsys.readouterr().err
+
+
+def test_bad_variables_option(tmp_path, capsys):
+    est, val = _copy_pair(tmp_path)
+    assert main(["identify", str(est), "--validate", str(val), "--variables", "q=x"]) == 2
+    assert "'--variables': 'q=x'; expected COL=VAR pairs" in capsys.readouterr().err

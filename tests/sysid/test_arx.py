@@ -127,3 +127,27 @@ def test_order_range_forms():
     assert order_range(4) == (4,) and order_range([5, 3, 3]) == (3, 5)
     with pytest.raises(ConfigError, match=r"order 7 is not in the sweep; it holds 2..4"):
         arx_sweep(*_data(300, noise=0.1), "2:4")[7]
+
+
+def test_bad_arx_arguments():
+    y, u = _data(200, noise=0.1)
+    with pytest.raises(ConfigError, match=r"'nb': 0; expected an integer >= 1"):
+        arx(y, u, 2, 0, 1)
+    with pytest.raises(ConfigError, match=r"'nk': 0; expected an integer >= 1 for a sweep"):
+        arx_sweep(y, u, "1:3", nk=0)
+    with pytest.raises(DataError, match=r"experiment 'x.csv': 'y' has 200 samples, 'u' 199; expected equal lengths"):
+        arx(y, u[:-1], 2, 2, name="x.csv")
+    with pytest.raises(DataError, match=r"experiment 'data': 'y' and 'u' must be 1-D"):
+        arx(y[:, None], u, 2, 2)
+    bad = y.copy()
+    bad[17] = np.nan
+    with pytest.raises(DataError, match=r"column 'y' has non-finite samples from row 18"):
+        arx(bad, u, 2, 2)
+    with pytest.raises(ConfigError, match=r"'dt': -1.0; expected a positive sample time"):
+        arx(y, u, 2, 2, dt=-1.0)
+
+
+def test_single_fit_above_the_true_order_is_rank_deficient():
+    y, u = _data(1000)
+    with pytest.raises(DataError, match=r"the regressor of order na=6, nb=6, nk=1 is rank deficient"):
+        arx(y, u, 6, 6, 1)

@@ -52,3 +52,16 @@ def test_digital_controller_checks_sample_time():
     with pytest.raises(ModelError, match=r"'controller': discrete with dt=0.01; expected dt=0.004"):
         digital_controller(Cd, 0.004)
     assert digital_controller(Cd, 0.01).dt == 0.01
+
+
+def test_more_bad_specifications():
+    with pytest.raises(ConfigError, match=r"kp \+ kd\*fc = 0 makes C\(s\) strictly proper or zero"):
+        PDController(0.0, 0.0, 30.0)
+    with pytest.raises(ConfigError, match=r"'--controller': 'a,b,c'; expected three numbers"):
+        PDController.parse("a,b,c")
+    with pytest.raises(ConfigError, match=r"controller: expected a PD controller record"):
+        PDController.from_dict({"type": "tf"})
+    with pytest.raises(ConfigError, match=r"'dt': 0; expected a positive sample time in s"):
+        digital_controller(pd_controller(1, 0.1, 30), 0)
+    with pytest.raises(ConfigError, match=r"'discretization': 'foh'; expected one of tustin, zoh, backward_diff"):
+        digital_controller(pd_controller(1, 0.1, 30), 0.004, "foh")

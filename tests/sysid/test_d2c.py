@@ -106,3 +106,8 @@ def test_errors():
         d2c(control.tf([1], [1, -0.5], 0.1), prewarp=1.0)
     with pytest.raises(ConfigError, match=r"'method': 'foh'; expected 'zoh' or 'tustin'"):
         d2c(control.tf([1], [1, -0.5], 0.1), "foh")
+
+
+def test_negative_real_option_is_checked():
+    with pytest.raises(ConfigError, match=r"'negative_real': 'drop'; expected 'error' or 'pair'"):
+        d2c(control.tf([1], [1, -0.5], 0.1), negative_real="drop")

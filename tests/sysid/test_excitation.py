@@ -72,3 +72,8 @@ def test_bad_signal_parameters():
         square_wave(1.0, -1)
     with pytest.raises(ConfigError, match=r"'duration' 0.004 s at dt 0.004 s gives 1 samples"):
         square_wave(0.004, 0.004)
+
+
+def test_settling_tolerance_is_checked():
+    with pytest.raises(ConfigError, match=r"'tolerance': 2; expected a fraction in \(0, 1\)"):
+        settling_time(control.tf([1], [1, 1]), tolerance=2)

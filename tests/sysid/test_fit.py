@@ -69,3 +69,9 @@ def test_comparison_round_trip():
     result = compare(T, _record(T))
     back = Comparison.from_dict(result.to_dict())
     assert back.to_dict() == result.to_dict()
+
+
+def test_compare_input_column():
+    T = control.tf([0.05], [1.0, -0.9], 0.004)
+    with pytest.raises(DataError, match=r"compare: input 'x'; expected 'r' \(closed loop\) or 'u' \(plant\)"):
+        compare(T, _record(T), input="x")

@@ -150,3 +150,36 @@ def test_unknown_suffix(tmp_path):
     path.write_text("t,r,u,y\n")
     with pytest.raises(DataError, match=r"unknown suffix '.txt'; expected .csv or .mat"):
         read_record(path)
+
+
+def test_empty_file_and_single_sample(tmp_path):
+    empty = tmp_path / "empty.csv"
+    empty.write_text("")
+    with pytest.raises(DataError, match=r"experiment 'empty.csv': empty file; expected a header t,r,u,y"):
+        read_record(empty)
+    with pytest.raises(DataError, match=r"experiment 'one.csv': 1 samples; expected at least 2"):
+        read_record(_write_csv(tmp_path / "one.csv", _good_rows(1)))
+
+
+def test_sidecar_that_is_not_json(tmp_path):
+    path = _write_csv(tmp_path / "e.csv", _good_rows())
+    sidecar_path(path).write_text("{dt: 0.004")
+    with pytest.raises(DataError, match=r"sidecar 'e.json': not valid JSON"):
+        read_record(path)
+
+
+def test_mat_variable_that_is_not_a_vector(tmp_path):
+    path = tmp_path / "m.mat"
+    scipy.io.savemat(path, {"t": np.arange(4.0), "r": np.ones((4, 2)), "u": np.ones(4), "y": np.ones(4)})
+    with pytest.raises(DataError, match=r"variable 'r' \(column 'r'\) is float64 of shape \(4, 2\); expected a real vector"):
+        read_record(path)
+    with pytest.raises(DataError, match=r"experiment 'm.mat': dt -1.0; expected a positive sample time"):
+        scipy.io.savemat(path, {"r": np.ones(4), "u": np.ones(4), "y": np.ones(4)})
+        read_record(path, dt=-1.0)
+
+
+def test_file_that_is_not_a_mat_file(tmp_path):
+    path = tmp_path / "fake.mat"
+    path.write_text("not a MATLAB file")
+    with pytest.raises(DataError, match=r"experiment 'fake.mat': cannot read as MATLAB file"):
+        read_record(path)

@@ -91,3 +91,10 @@ def test_bad_rig_configurations():
         VirtualRig(G2, control.tf([1], [1]))
     with pytest.raises(ConfigError, match=r"'setpoint': expected a 1-D array of at least 2 finite samples"):
         VirtualRig(G2, PD2).run([1.0, math.nan])
+
+
+def test_bad_rig_timing():
+    with pytest.raises(ConfigError, match=r"rig: dt 0 and saturation inf; expected both positive"):
+        VirtualRig(G2, PD2, dt=0)
+    with pytest.raises(ConfigError, match=r"settling_time: swing -1, tolerance 0.02; expected swing > 0"):
+        VirtualRig(G2, PD2).settling_time(swing=-1)
