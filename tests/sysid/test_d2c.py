@@ -111,3 +111,21 @@ def test_errors():
 def test_negative_real_option_is_checked():
     with pytest.raises(ConfigError, match=r"'negative_real': 'drop'; expected 'error' or 'pair'"):
         d2c(control.tf([1], [1, -0.5], 0.1), negative_real="drop")
+
+
+def test_link2_closed_loop_at_4ms_has_negative_real_poles():
+    # G2's pair -206.9 +- 785.4j sits at the 785.4 rad/s Nyquist frequency of 4 ms sampling:
+    # the sampled closed loop has two real poles near -0.44, so a same-order ZOH inverse fails
+    # and the order-increasing one is needed (sysid.identify uses it).
+    G2, C2 = ilcdata.load_model("thesis-g2"), ilcdata.load_model("thesis-pd-link2")
+    T = control.feedback(control.c2d(control.ss(G2), 0.004) * control.ss(control.c2d(C2, 0.004, "tustin")), 1)
+    with pytest.raises(ModelError, match=r"pole\(s\) z = -0.44\d+, -0.43\d+ on the negative real axis"):
+        d2c(T)
+    Tc = d2c(T, negative_real="pair")
+    assert Tc.nstates == T.nstates + 2
+    poles = np.asarray(Tc.poles())
+    nyquist = poles[np.abs(poles.imag) > 700]
+    assert nyquist.size == 4  # two pairs ln|z|/T +- j pi/T
+    np.testing.assert_allclose(np.abs(nyquist.imag), np.pi / 0.004, rtol=1e-9)
+    omega = np.logspace(-1, np.log10(700), 100)
+    assert _rel_error(control.c2d(Tc, 0.004), T, omega) < 1e-9

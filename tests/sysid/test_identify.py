@@ -84,3 +84,10 @@ def test_every_order_unstable_is_a_design_error(bundled):
     diverging = Record(est.t, est.r, est.u, y, est.dt, metadata=est.metadata, name="diverging.csv")
     with pytest.raises(DesignError, match=r"experiment 'diverging.csv': every ARX closed loop of orders 3..4 is unstable"):
         identify(diverging, val, "3:4")
+
+
+def test_nyquist_pairs_are_counted(identified):
+    # each estimate splits G2's Nyquist-frequency pair into negative real poles of G(z)
+    rows = identified("link2").rows
+    assert sum(row.nyquist_pairs for row in rows) > 0
+    assert all(row.plant_order == row.order + 1 + row.nyquist_pairs for row in rows)
