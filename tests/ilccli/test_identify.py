@@ -109,3 +109,14 @@ def test_bad_variables_option(tmp_path, capsys):
     est, val = _copy_pair(tmp_path)
     assert main(["identify", str(est), "--validate", str(val), "--variables", "q=x"]) == 2
     assert "'--variables': 'q=x'; expected COL=VAR pairs" in capsys.readouterr().err
+
+
+def test_plant_artifact_reads_back_as_the_identification(tmp_path):
+    from sysid import Identification
+
+    out = tmp_path / "plant.json"
+    assert main(["identify", "--bundled", "link1", "--orders", "9:10", "-o", str(out)]) == 0
+    payload = read_artifact(out, "plant").payload
+    result = Identification.from_dict(payload)
+    assert result.to_dict() == payload  # exact through JSON
+    assert result.order in (9, 10) and result.plant.dt == 0
