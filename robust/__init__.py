@@ -9,6 +9,10 @@ from .mussv import MussvResult, mussv, structured_singular_value
 from .hinf import HinfResult, check_hinf_assumptions, hinf_norm, hinf_synthesis, hinfsyn
 from .dfit import MagnitudeFit, fit_magnitude, fitmagfrd
 from .export import DiscreteController, c2d, discretize, export_controller, read_export, read_mat
+from .coprime import CoprimeFactors, coprime_factors
+from .youla import generalized_plant, m1_interconnection, youla_controller, youla_parameter
+from .stability import check_stabilizing, closed_loop_poles
+from .performance import RobustPerformance, robust_performance
 
 __all__ = [
     "parse_tf",
@@ -42,4 +46,14 @@ __all__ = [
     "export_controller",
     "read_export",
     "read_mat",
+    "CoprimeFactors",
+    "coprime_factors",
+    "youla_controller",
+    "youla_parameter",
+    "generalized_plant",
+    "m1_interconnection",
+    "check_stabilizing",
+    "closed_loop_poles",
+    "RobustPerformance",
+    "robust_performance",
 ]
