@@ -6,6 +6,14 @@ from .classical import (
     ClassicalILCResult, UpdateLaw, classical_ilc, contraction_factor, d_type, initial_error_limit, pd_type, pid_type,
 )
 from .montecarlo import MonteCarloResult, monte_carlo, random_delta
+from .kinematics import ELBOWS, Workspace, dh_transform, end_effector, forward_kinematics, inverse_kinematics, jacobian
+from .trajectory import CartesianPath, JointReference, circle, joint_reference, sine_reference
+from .dynamics import (
+    ArmParameters, coriolis_matrix, euler_lagrange_torque, gravity_vector, inertia_matrix, inertia_matrix_derivative,
+    joint_acceleration, newton_euler_torque,
+)
+from .motor import MotorParameters, motor_constants, motor_plant
+from .actuated_arm import ActuatedArm
 from .records import merge_arrays, split_arrays
 
 __all__ = [
@@ -34,6 +42,30 @@ __all__ = [
     "initial_error_limit",
     "ClassicalILCResult",
     "classical_ilc",
+    "ELBOWS",
+    "Workspace",
+    "dh_transform",
+    "forward_kinematics",
+    "end_effector",
+    "inverse_kinematics",
+    "jacobian",
+    "CartesianPath",
+    "JointReference",
+    "circle",
+    "joint_reference",
+    "sine_reference",
+    "ArmParameters",
+    "inertia_matrix",
+    "inertia_matrix_derivative",
+    "coriolis_matrix",
+    "gravity_vector",
+    "euler_lagrange_torque",
+    "newton_euler_torque",
+    "joint_acceleration",
+    "MotorParameters",
+    "motor_constants",
+    "motor_plant",
+    "ActuatedArm",
     "merge_arrays",
     "split_arrays",
 ]
