@@ -14,6 +14,10 @@ from .dynamics import (
 )
 from .motor import MotorParameters, motor_constants, motor_plant
 from .actuated_arm import ActuatedArm
+from .adaptive import (
+    INTEGRATORS, VELOCITIES, AdaptiveGains, AdaptiveILCResult, adaptive_ilc, composite_energy, model_from_dict,
+    parameter_bound,
+)
 from .records import merge_arrays, split_arrays
 
 __all__ = [
@@ -66,6 +70,14 @@ __all__ = [
     "motor_constants",
     "motor_plant",
     "ActuatedArm",
+    "VELOCITIES",
+    "INTEGRATORS",
+    "AdaptiveGains",
+    "AdaptiveILCResult",
+    "adaptive_ilc",
+    "parameter_bound",
+    "composite_energy",
+    "model_from_dict",
     "merge_arrays",
     "split_arrays",
 ]

@@ -92,12 +92,13 @@ class ActuatedArm:
 
 
 def _rk4_stepper(model: ActuatedArm, h: float, substeps: int):
-    p1, p2, p3 = _lumped(model.arm)
-    j1, j2 = model.reflected_inertia
-    k1, k2 = model.gains
-    b1, b2 = model.damping
+    # Python floats throughout: numpy scalars would make every operation several times slower.
+    p1, p2, p3 = (float(v) for v in _lumped(model.arm))
+    j1, j2 = (float(v) for v in model.reflected_inertia)
+    k1, k2 = (float(v) for v in model.gains)
+    b1, b2 = (float(v) for v in model.damping)
     a = model.arm
-    g1, g2 = a.gravity * (a.m1 * a.lc1 + a.m2 * a.a1), a.gravity * a.m2 * a.lc2
+    g1, g2 = float(a.gravity * (a.m1 * a.lc1 + a.m2 * a.a1)), float(a.gravity * a.m2 * a.lc2)
     cos, sin = math.cos, math.sin
     half, sixth = 0.5 * h, h / 6.0
 
