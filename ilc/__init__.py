@@ -18,7 +18,7 @@ from .adaptive import (
     INTEGRATORS, VELOCITIES, AdaptiveGains, AdaptiveILCResult, adaptive_ilc, composite_energy, model_from_dict,
     parameter_bound,
 )
-from .records import merge_arrays, split_arrays
+from .records import merge_arrays, read_adaptive, read_trials, split_arrays
 
 __all__ = [
     "HOLDS",
@@ -80,4 +80,6 @@ __all__ = [
     "model_from_dict",
     "merge_arrays",
     "split_arrays",
+    "read_trials",
+    "read_adaptive",
 ]

@@ -12,9 +12,10 @@ from typing import Any
 
 import numpy as np
 
+from ilcbase.artifacts import read_artifact
 from ilcbase.errors import ArtifactError
 
-__all__ = ["split_arrays", "merge_arrays"]
+__all__ = ["split_arrays", "merge_arrays", "read_trials", "read_adaptive"]
 
 _REF = "$array"
 
@@ -48,3 +49,23 @@ def _split(value, path: str, arrays: dict) -> Any:
     if isinstance(value, (list, tuple)):
         return [_split(item, f"{path}.{i}", arrays) for i, item in enumerate(value)]
     return value
+
+
+def read_trials(path):
+    """The :class:`ilc.RobustILCResult` (and the Monte Carlo result or None) of a "trials"
+    artifact written by ``ilc simulate``."""
+    from .montecarlo import MonteCarloResult
+    from .robust_ilc import RobustILCResult
+
+    artifact = read_artifact(path, "trials")
+    trials = RobustILCResult.from_dict(merge_arrays(artifact.payload["trials"], artifact.arrays))
+    mc = artifact.payload.get("monte_carlo")
+    return trials, None if mc is None else MonteCarloResult.from_dict(merge_arrays(mc, artifact.arrays))
+
+
+def read_adaptive(path):
+    """The :class:`ilc.AdaptiveILCResult` of an "adaptive" artifact written by ``ilc adaptive``."""
+    from .adaptive import AdaptiveILCResult
+
+    artifact = read_artifact(path, "adaptive")
+    return AdaptiveILCResult.from_dict(merge_arrays(artifact.payload["adaptive"], artifact.arrays))

@@ -1,0 +1,70 @@
+import numpy as np
+import pytest
+
+import ilcdata
+from ilc import read_trials, robust_ilc, sine_reference
+from ilcbase.artifacts import read_artifact, write_artifact
+from ilccli.main import main
+
+BARE = ["--plant", str(ilcdata.path("thesis-g2r.json")), "--w2", "tau=0.01,r0=0.5,rinf=2", "--w1", "1/(0.09s+1)"]
+SHORT = ["--duration", "2", "--iterations", "4"]
+
+
+def test_bare_controller_model_with_plant_and_weights(tmp_path, capsys):
+    out = tmp_path / "trials.json"
+    code = main(["-q", "simulate", str(ilcdata.path("thesis-controller.json")), *BARE, *SHORT, "-o", str(out)])
+    assert code == 0
+    trials, mc = read_trials(out)
+    assert mc is None and trials.iterations == 4
+    # the same run through the API
+    Gn, W2 = ilcdata.load_model("thesis-g2r"), ilcdata.load_model("thesis-w2")
+    _, yd = sine_reference(duration=2.0)
+    api = robust_ilc((1 + 0.5 * W2) * Gn, ilcdata.load_model("thesis-controller"), ilcdata.load_model("thesis-w1"),
+                     yd, 0.004, 4)
+    np.testing.assert_allclose(trials.rms, api.rms, rtol=1e-12)
+    assert "RMS error" in capsys.readouterr().out
+
+
+def test_controller_artifact_carries_plant_and_weights(tmp_path):
+    controller = tmp_path / "controller.json"
+    payload = {"system": ilcdata.load_model("thesis-controller"), "plant": ilcdata.load_model("thesis-g2r"),
+               "w1": ilcdata.load_model("thesis-w1"), "w2": ilcdata.load_model("thesis-w2"),
+               "filter": ilcdata.load_model("thesis-filter")}
+    write_artifact(controller, "controller", payload)
+    out = tmp_path / "trials.json"
+    assert main(["-q", "simulate", str(controller), *SHORT, "--monte-carlo", "3", "-o", str(out)]) == 0
+    trials, mc = read_trials(out)
+    assert trials.systems["filter"] is not None and mc.rms.shape == (3, 4)
+    assert read_artifact(out).provenance["inputs"]["controller"]["sha256"]
+
+
+def test_truth_plant(tmp_path):
+    out = tmp_path / "trials.json"
+    args = ["-q", "simulate", str(ilcdata.path("thesis-controller.json")), *BARE, *SHORT,
+            "--truth", str(ilcdata.path("thesis-g2.json")), "-o", str(out)]
+    assert main(args) == 0
+    trials, _ = read_trials(out)
+    assert trials.systems["plant"].poles().size == 5  # (4.5) is of order 5
+
+
+@pytest.mark.parametrize("drop, option", [(0, "--plant"), (2, "--w2"), (4, "--w1")])
+def test_bare_model_without_plant_or_weights_exits_2(tmp_path, capsys, drop, option):
+    args = BARE[:drop] + BARE[drop + 2:]
+    out = tmp_path / "trials.json"
+    assert main(["simulate", str(ilcdata.path("thesis-controller.json")), *args, *SHORT, "-o", str(out)]) == 2
+    assert f"give {option}" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_bad_values_exit_2_without_artifact(tmp_path, capsys):
+    out = tmp_path / "trials.json"
+    controller = str(ilcdata.path("thesis-controller.json"))
+    assert main(["simulate", controller, *BARE, *SHORT, "--delta", "2", "-o", str(out)]) == 2
+    assert "'delta' = 2.0 is outside the uncertainty set" in capsys.readouterr().err
+    assert main(["simulate", controller, *BARE, *SHORT, "--dt", "0", "-o", str(out)]) == 2
+    assert "'dt' = 0.0" in capsys.readouterr().err
+    assert main(["simulate", controller, *BARE[:4], "--w1", "1/(s-1)", *SHORT, "-o", str(out)]) == 2
+    assert "--w1 has poles" in capsys.readouterr().err
+    assert main(["simulate", str(tmp_path / "missing.json"), *BARE, "-o", str(out)]) == 2
+    assert "file not found" in capsys.readouterr().err
+    assert not out.exists()
