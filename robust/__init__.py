@@ -13,6 +13,7 @@ from .coprime import CoprimeFactors, coprime_factors
 from .youla import generalized_plant, m1_interconnection, youla_controller, youla_parameter
 from .stability import check_stabilizing, closed_loop_poles
 from .performance import RobustPerformance, robust_performance
+from .reduce import ReductionResult, balanced_reduction, balred, hankel_singular_values
 
 __all__ = [
     "parse_tf",
@@ -56,4 +57,8 @@ __all__ = [
     "closed_loop_poles",
     "RobustPerformance",
     "robust_performance",
+    "ReductionResult",
+    "balanced_reduction",
+    "balred",
+    "hankel_singular_values",
 ]

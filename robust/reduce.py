@@ -1,0 +1,296 @@
+"""Balanced model reduction: singular perturbation approximation (BSPA) and balanced truncation.
+
+Thesis sec. 4.3.1, eqs. (4.6)-(4.9); Liu & Anderson (1989), "Singular perturbation
+approximation of balanced systems"; square-root balancing as in Tombs & Postlethwaite (1987).
+
+1. Realize the system and equilibrate A (diagonal scaling); poles on the stability
+   boundary are refused (a balanced realization does not exist there).
+2. Unstable systems are split G = Gs + Gu by an ordered real Schur form and a Sylvester
+   equation; Gu is kept as it is and the stable part Gs is reduced.
+3. Cholesky factors of the gramians (Hammarling's method, SLICOT SB03OD) give the Hankel
+   singular values sigma_i = sv(Uo Uc) and the balancing maps T = Uc V S^-1/2,
+   T^-1 = S^-1/2 U^T Uo; states with sigma_i at rounding level are dropped first (they
+   do not affect the transfer function).
+4. Truncation keeps the first r balanced states; SPA residualizes the others (4.9), which
+   preserves the DC gain (continuous: s = 0; discrete: z = 1, with (I - A22)^-1).
+
+Both satisfy ||G - Gr||_inf <= 2 (sigma_{r+1} + ... + sigma_n); the result stores this bound
+next to the error measured on a frequency grid, and the DC gains of both models.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import control
+import numpy as np
+import scipy.linalg
+import slycot
+
+from ilcbase.artifacts import decode_array, decode_system, encode_array, encode_system
+from ilcbase.errors import ConfigError, DesignError, ModelError
+from ilcbase.lti import as_lti, as_statespace, freqresp, sample_time
+
+from ._realization import covering_grid
+
+__all__ = ["ReductionResult", "balanced_reduction", "balred", "hankel_singular_values"]
+
+_METHODS = ("spa", "truncate")
+_BOUNDARY_RTOL = 1e-9     # pole this close (relative) to the stability boundary counts as on it
+_MINIMAL_RTOL = 1e-14     # sigma_i / sigma_1 below this: state at rounding level, dropped
+_EQUAL_RTOL = 1e-8        # sigma_r and sigma_{r+1} this close: the split is not unique
+_GRID_POINTS = 2000
+
+
+@dataclass(frozen=True, eq=False)
+class ReductionResult:
+    """A reduced model with the numbers that qualify it.
+
+    Attributes
+    ----------
+    system : StateSpace
+        The reduced model (balanced coordinates for the stable part).
+    full : StateSpace
+        The realization of the input that was reduced.
+    order, method : int, str
+        Order of ``system``; "spa" or "truncate".
+    hsv : ndarray
+        Hankel singular values of the stable part, descending.
+    n_unstable : int
+        Unstable poles kept unchanged (the split of step 2); 0 for a stable input.
+    bound : float
+        A-priori H-infinity error bound 2 * sum of the discarded Hankel singular values.
+    error, error_frequency : float
+        max over ``omega`` of sigma_max(G - Gr), and where it occurs.
+    omega : ndarray
+        The grid of the error measurement (rad/s).
+    dc_full, dc_reduced : ndarray
+        DC gains (s = 0 or z = 1) of the input and of the reduced model.
+    note : str
+        What was done, e.g. the stable/unstable split.
+    """
+
+    system: control.StateSpace
+    full: control.StateSpace
+    order: int
+    method: str
+    hsv: np.ndarray
+    n_unstable: int
+    bound: float
+    error: float
+    error_frequency: float
+    omega: np.ndarray
+    dc_full: np.ndarray
+    dc_reduced: np.ndarray
+    note: str
+
+    @property
+    def dc_error(self) -> float:
+        """Relative DC mismatch ||G(0) - Gr(0)|| / ||G(0)||: rounding level for SPA."""
+        return float(np.linalg.norm(self.dc_full - self.dc_reduced, 2) / max(np.linalg.norm(self.dc_full, 2), 1e-300))
+
+    def to_dict(self) -> dict:
+        """JSON-able form; :meth:`from_dict` restores it exactly."""
+        return {
+            "system": encode_system(self.system), "full": encode_system(self.full), "order": self.order,
+            "method": self.method, "hsv": encode_array(self.hsv), "n_unstable": self.n_unstable,
+            "bound": self.bound, "error": self.error, "error_frequency": self.error_frequency,
+            "omega": encode_array(self.omega), "dc_full": encode_array(self.dc_full),
+            "dc_reduced": encode_array(self.dc_reduced), "note": self.note,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "ReductionResult":
+        arrays = {k: decode_array(data[k]) for k in ("hsv", "omega", "dc_full", "dc_reduced")}
+        return cls(system=decode_system(data["system"], where="reduction 'system'"),
+                   full=decode_system(data["full"], where="reduction 'full'"), order=int(data["order"]),
+                   method=data["method"], n_unstable=int(data["n_unstable"]), bound=float(data["bound"]),
+                   error=float(data["error"]), error_frequency=float(data["error_frequency"]),
+                   note=data["note"], **arrays)
+
+
+def hankel_singular_values(sys) -> np.ndarray:
+    """Hankel singular values, descending; ``inf`` for each unstable pole (as MATLAB's ``hsvd``).
+
+    Raises
+    ------
+    ModelError
+        If a pole lies on the imaginary axis (continuous) or the unit circle (discrete).
+    """
+    full = _realize(sys)
+    stable, unstable = _split(full)
+    return np.concatenate([np.full(unstable.nstates, np.inf), _balance(stable)[0]])
+
+
+def balanced_reduction(sys, order: int, method: str = "spa", *, omega=None) -> ReductionResult:
+    """Reduce a system to ``order`` states by balanced SPA (thesis eq. (4.9)) or truncation.
+
+    Parameters
+    ----------
+    sys : TransferFunction or StateSpace
+        Continuous or discrete, SISO or MIMO. Unstable poles are kept (stable/unstable split).
+    order : int
+        States of the reduced model, at least the number of unstable poles.
+    method : {"spa", "truncate"}
+        Singular perturbation approximation (exact at DC) or balanced truncation (exact at
+        infinite frequency for continuous systems, not at DC).
+    omega : array_like, optional
+        Grid (rad/s) on which the H-infinity error is measured; default: 2000 points
+        covering the poles and zeros of both models.
+
+    Returns
+    -------
+    ReductionResult
+
+    Raises
+    ------
+    ModelError
+        If a pole lies on the stability boundary (the message names it and suggests a shift).
+    ConfigError
+        If ``order`` or ``method`` is invalid.
+    DesignError
+        If the measured error exceeds the a-priori bound (numerical trouble).
+    """
+    full = _realize(sys)
+    if method not in _METHODS:
+        raise ConfigError(f"'method': unknown {method!r}; expected one of {', '.join(_METHODS)}")
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 0 <= order <= full.nstates:
+        raise ConfigError(f"'order' must be an integer from 0 to {full.nstates} (the full order), got {order!r}")
+    stable, unstable = _split(full)
+    if order < unstable.nstates:
+        raise ConfigError(f"'order' = {order} is below the {unstable.nstates} unstable poles, which are kept; "
+                          f"use order >= {unstable.nstates}")
+    hsv, reduced_stable = _reduce_stable(stable, order - unstable.nstates, method)
+    reduced = _parallel(reduced_stable, unstable)
+    return _qualify(sys, full, reduced, order, method, hsv, unstable.nstates, omega)
+
+
+balred = balanced_reduction
+
+
+# ----- realization, checks, split ---------------------------------------------------------------
+
+def _realize(sys) -> control.StateSpace:
+    ss = as_statespace(as_lti(sys, "sys"), "sys")
+    if ss.nstates == 0:
+        raise ModelError("'sys' has no states; there is nothing to reduce")
+    A, T = scipy.linalg.matrix_balance(ss.A, permute=False, separate=True)
+    scale = T[0]
+    ss = control.ss(A, ss.B / scale[:, None], ss.C * scale[None, :], ss.D, ss.dt)
+    _check_boundary(ss)
+    return ss
+
+
+def _check_boundary(ss: control.StateSpace) -> None:
+    p = np.linalg.eigvals(ss.A)
+    if sample_time(ss):
+        bad = p[np.abs(np.abs(p) - 1.0) <= _BOUNDARY_RTOL]
+        hint = ("scale the variable: reduce G(rho z) with rho slightly above 1 (poles move inside) and "
+                "substitute back, or remove the integrator before reducing")
+        where = "on the unit circle"
+    else:
+        bad = p[np.abs(p.real) <= _BOUNDARY_RTOL * np.maximum(1.0, np.abs(p))]
+        hint = ("shift the axis: reduce G(s + a) with a small a > 0 (poles move left) and use Gr(s - a), "
+                "or remove the integrator before reducing")
+        where = "on the imaginary axis"
+    if bad.size:
+        raise ModelError(f"'sys' has poles {np.round(bad, 9).tolist()} {where}; balanced reduction needs them "
+                         f"off the stability boundary: {hint}")
+
+
+def _split(ss: control.StateSpace) -> tuple[control.StateSpace, control.StateSpace]:
+    """G = Gs + Gu with Gs stable and Gu antistable (ordered Schur form + Sylvester equation)."""
+    discrete = bool(sample_time(ss))
+    Tm, Z, k = scipy.linalg.schur(ss.A, output="real", sort="iuc" if discrete else "lhp")
+    B, C = Z.T @ ss.B, ss.C @ Z
+    if k == Tm.shape[0]:
+        return control.ss(Tm, B, C, ss.D, ss.dt), control.ss([], [], [], np.zeros_like(ss.D), ss.dt)
+    X = scipy.linalg.solve_sylvester(Tm[:k, :k], -Tm[k:, k:], -Tm[:k, k:])
+    B1, B2 = B[:k] - X @ B[k:], B[k:]
+    C1, C2 = C[:, :k], C[:, :k] @ X + C[:, k:]
+    stable = control.ss(Tm[:k, :k], B1, C1, ss.D, ss.dt) if k else control.ss([], [], [], ss.D, ss.dt)
+    return stable, control.ss(Tm[k:, k:], B2, C2, np.zeros_like(ss.D), ss.dt)
+
+
+def _parallel(a: control.StateSpace, b: control.StateSpace) -> control.StateSpace:
+    if b.nstates == 0:
+        return a
+    if a.nstates == 0:
+        return control.ss(b.A, b.B, b.C, a.D + b.D, b.dt)
+    A = scipy.linalg.block_diag(a.A, b.A)
+    return control.ss(A, np.vstack([a.B, b.B]), np.hstack([a.C, b.C]), a.D + b.D, a.dt)
+
+
+# ----- balancing and reduction -------------------------------------------------------------------
+
+def _gramian_factors(ss: control.StateSpace) -> tuple[np.ndarray, np.ndarray]:
+    """Upper-triangular Uc, Uo with Wc = Uc Uc^T and Wo = Uo^T Uo (SLICOT SB03OD)."""
+    n, m, p = ss.nstates, ss.ninputs, ss.noutputs
+    dico = "D" if sample_time(ss) else "C"
+    Bt = np.zeros((n, max(n, m)))
+    Bt[:, :m] = ss.B
+    Ct = np.zeros((max(n, p), n))
+    Ct[:p] = ss.C
+    Uc, scale_c, _ = slycot.sb03od(n, m, ss.A.copy(), np.zeros((n, n)), Bt, dico, fact="N", trans="T")
+    Uo, scale_o, _ = slycot.sb03od(n, p, ss.A.copy(), np.zeros((n, n)), Ct, dico, fact="N", trans="N")
+    return np.triu(Uc[:n, :n]) / scale_c, np.triu(Uo[:n, :n]) / scale_o
+
+
+def _balance(ss: control.StateSpace):
+    """Hankel singular values and the balanced minimal realization (A, B, C) of a stable system."""
+    if ss.nstates == 0:
+        return np.zeros(0), (ss.A, ss.B, ss.C)
+    Uc, Uo = _gramian_factors(ss)
+    U, sigma, Vt = np.linalg.svd(Uo @ Uc)
+    keep = sigma > _MINIMAL_RTOL * max(sigma[0], np.finfo(float).tiny)
+    root = 1.0 / np.sqrt(sigma[keep])
+    T = (Uc @ Vt[keep].T) * root[None, :]
+    Ti = root[:, None] * (U[:, keep].T @ Uo)
+    return sigma, (Ti @ ss.A @ T, Ti @ ss.B, ss.C @ T)
+
+
+def _reduce_stable(stable: control.StateSpace, r: int, method: str):
+    hsv, (A, B, C) = _balance(stable)
+    D, dt = stable.D, stable.dt
+    n = A.shape[0]
+    if 0 < r < hsv.size and hsv[r] >= hsv[r - 1] * (1 - _EQUAL_RTOL):
+        warnings.warn(f"balanced_reduction: sigma_{r} = sigma_{r + 1} = {hsv[r]:.6g}; order {r} splits equal "
+                      f"Hankel singular values, so the reduced model is not unique: use order {r - 1} or "
+                      f"{r + 1}", RuntimeWarning, stacklevel=3)
+    if r >= n:
+        return hsv, control.ss(A, B, C, D, dt)
+    A11, A12, A21, A22 = A[:r, :r], A[:r, r:], A[r:, :r], A[r:, r:]
+    B1, B2, C1, C2 = B[:r], B[r:], C[:, :r], C[:, r:]
+    if method == "truncate":
+        return hsv, control.ss(A11, B1, C1, D, dt)
+    # (4.9): residualize x2 (continuous: dx2/dt = 0; discrete: x2(k+1) = x2(k)).
+    pivot = A22 if not sample_time(stable) else A22 - np.eye(n - r)
+    Pa, Pb = np.linalg.solve(pivot, A21), np.linalg.solve(pivot, B2)
+    return hsv, control.ss(A11 - A12 @ Pa, B1 - A12 @ Pb, C1 - C2 @ Pa, D - C2 @ Pb, dt)
+
+
+# ----- verification ----------------------------------------------------------------------------
+
+def _qualify(sys, full, reduced, order, method, hsv, n_unstable, omega) -> ReductionResult:
+    r_stable = order - n_unstable
+    bound = float(2.0 * hsv[r_stable:].sum())
+    omega = covering_grid(full, reduced, points=_GRID_POINTS) if omega is None else np.asarray(omega, float)
+    diff = freqresp(sys, omega) - freqresp(reduced, omega)   # the input itself: TFs evaluated exactly
+    sv = np.linalg.norm(diff, ord=2, axis=(1, 2))
+    k = int(np.argmax(sv))
+    scale = float(np.linalg.norm(freqresp(full, omega), ord=2, axis=(1, 2)).max())
+    if sv[k] > bound * (1 + 1e-6) + 1e-9 * scale:
+        raise DesignError(f"balanced_reduction: measured error {sv[k]:.3e} exceeds the bound {bound:.3e}; "
+                          "the realization is too ill-conditioned for this reduction")
+    dc_var = "z = 1" if sample_time(full) else "s = 0"
+    note = f"{method} of the balanced realization to order {order}"
+    if n_unstable:
+        note += (f"; the system has {n_unstable} unstable poles, kept unchanged: the stable part "
+                 f"(order {full.nstates - n_unstable}) was reduced to order {r_stable}")
+    note += f"; DC gain compared at {dc_var}"
+    return ReductionResult(
+        system=reduced, full=full, order=order, method=method, hsv=hsv, n_unstable=n_unstable, bound=bound,
+        error=float(sv[k]), error_frequency=float(omega[k]), omega=omega,
+        dc_full=freqresp(sys, [0.0])[0], dc_reduced=freqresp(reduced, [0.0])[0], note=note,
+    )
