@@ -261,7 +261,11 @@ def _run(step, ref: JointReference, gains: AdaptiveGains, dt: float, K: int, con
 
 
 def _trial(step, ref, gains, dt, theta, config, noise):
-    """One trial in plain floats; updates ``theta`` in place (theta_k(t) = theta_{k-1}(t) + ...)."""
+    """One trial in plain floats; updates ``theta`` in place (theta_k(t) = theta_{k-1}(t) + ...).
+
+    Measurement, velocity estimate, (6.3), (6.2) and the arm step are one flat loop on
+    purpose: helper calls per sample would cost as much as the integration itself.
+    """
     n = ref.t.size
     qd, wd = ref.q.tolist(), ref.qd.tolist()
     th = theta.tolist()
