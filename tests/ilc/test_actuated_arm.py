@@ -53,3 +53,8 @@ def test_actuator_constants():
         ActuatedArm(joint_damping=(-1.0, 0.0))
     with pytest.raises(ConfigError, match="substeps"):
         model.stepper(0.004, 0)
+
+
+def test_motors_must_be_two_motor_parameters():
+    with pytest.raises(ConfigError, match="'motors': expected two MotorParameters"):
+        ActuatedArm(motors=(1.0, 2.0))

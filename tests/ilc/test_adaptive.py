@@ -114,3 +114,9 @@ def test_bad_gains_and_options():
         adaptive_ilc(1, sat=-0.05)
     with pytest.raises(ConfigError, match="'velocity' = 'measured'"):
         adaptive_ilc(1, velocity="measured")
+    with pytest.raises(ConfigError, match="'integrator' = 'euler'"):
+        adaptive_ilc(1, integrator="euler")
+    with pytest.raises(ConfigError, match="'cutoffs' = \\(6.0, 0.0\\)"):
+        adaptive_ilc(1, cutoffs=(6, 0))
+    with pytest.raises(ConfigError, match="'voltage_limit' = 0"):
+        adaptive_ilc(1, voltage_limit=0)

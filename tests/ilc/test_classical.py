@@ -109,3 +109,8 @@ def test_bad_inputs():
         classical_ilc(SYS, d_type(GAMMA), yd, 0.01, x0=[1.0, 2.0])
     with pytest.raises(ConfigError, match="'R'"):
         pd_type(GAMMA, np.eye(3))
+
+
+def test_discrete_system_is_rejected():
+    with pytest.raises(ModelError, match="'system': expected a continuous-time system, got dt = 0.01"):
+        contraction_factor(control.c2d(SYS, 0.01), GAMMA)

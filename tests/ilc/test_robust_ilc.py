@@ -161,3 +161,19 @@ def test_bad_inputs_raise_clear_errors(thesis, thesis_reference):
 def test_frequency_contraction_validates(thesis):
     with pytest.raises(ModelError, match="W1 has poles"):
         frequency_contraction(thesis["Gn"], thesis["C"], control.tf([1], [1, -1]), [1.0], dt=DT)
+
+
+def test_limit_5_2_without_a_stable_meaning(thesis, thesis_reference):
+    # W1 = 4/(0.1 s + 1) on the nominal plant: 1 - W1 + C Gn < 0 at s = 0, so (1 - W1)/(1 - W1 + C Gn)
+    # has a real right half-plane pole; the API raises, the trial result says None.
+    yd = thesis_reference(DT)[:500]
+    with pytest.raises(ModelError, match=r"\(5.2\) is unstable: 1 - W1 \+ F C G has a zero at"):
+        limit_error(thesis["Gn"], thesis["C"], thesis["W1_high"], yd, DT)
+    run = robust_ilc(thesis["Gn"], thesis["C"], thesis["W1_high"], yd, DT, 2)
+    assert run.limit_error is None and run.limit_rms is None
+    assert run.contraction.peak > 1.0  # and its learning does not contract at low frequency
+
+
+def test_reference_must_be_numbers(thesis):
+    with pytest.raises(DataError, match="'reference': expected an array of numbers"):
+        robust_ilc(thesis["Gn"], thesis["C"], thesis["W1"], ["a", "b"], DT)

@@ -38,3 +38,8 @@ def test_trajectory_arguments():
         circle(radius=0.0)
     with pytest.raises(ConfigError, match="'dt'"):
         sine_reference(dt=-1.0)
+
+
+def test_duration_must_be_positive():
+    with pytest.raises(ConfigError, match="'duration' = 0"):
+        sine_reference(duration=0)

@@ -67,4 +67,6 @@ def test_bad_values_exit_2_without_artifact(tmp_path, capsys):
     assert "--w1 has poles" in capsys.readouterr().err
     assert main(["simulate", str(tmp_path / "missing.json"), *BARE, "-o", str(out)]) == 2
     assert "file not found" in capsys.readouterr().err
+    assert main(["simulate", controller, *BARE, "--truth", str(tmp_path / "g.json"), "-o", str(out)]) == 2
+    assert "--truth '" in capsys.readouterr().err
     assert not out.exists()
