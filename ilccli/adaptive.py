@@ -32,7 +32,7 @@ def register(subparsers) -> None:
     parser.add_argument("--elbow", choices=ELBOWS, default="up", help="inverse-kinematics branch (default up)")
     parser.add_argument("--voltage-limit", type=float, help="clip commands to +- this many volts (DAC: 10)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the measurement noise (default 0)")
-    parser.add_argument("-o", "--out", default="adaptive.json", help="artifact to write (default adaptive.json)")
+    parser.add_argument("-o", "--out", default="out/adaptive.json", help="artifact to write (default out/adaptive.json)")
     parser.set_defaults(handler=run)
 
 

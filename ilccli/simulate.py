@@ -46,7 +46,7 @@ def register(subparsers) -> None:
     parser.add_argument("--hold", choices=HOLDS, default="zoh", help="hold of V and W1 (default zoh, the DAC)")
     parser.add_argument("--monte-carlo", type=int, metavar="N", help="also run N random admissible Delta")
     parser.add_argument("--seed", type=int, default=0, help="seed of the Monte Carlo draws (default 0)")
-    parser.add_argument("-o", "--out", default="trials.json", help="artifact to write (default trials.json)")
+    parser.add_argument("-o", "--out", default="out/trials.json", help="artifact to write (default out/trials.json)")
     parser.set_defaults(handler=run)
 
 
