@@ -1,3 +1,4 @@
+import control
 import numpy as np
 import pytest
 
@@ -72,7 +73,12 @@ def dk_controller(thesis):
     """The controller of the D-K issue (issue 4), designed once per session."""
     if not hasattr(robust, "design_rilc"):
         pytest.skip("robust.design_rilc (issue 4, D-K iteration) is not on main yet")
-    return robust.design_rilc(thesis["Gn"], thesis["W1"], thesis["W2"]).system
+    design = robust.design_rilc(thesis["Gn"], thesis["W1"], thesis["W2"])
+    # the controller to use: `.system` by the results convention of the common brief, or
+    # `.controller` as robust.musyn's result names it
+    controller = design.system if hasattr(design, "system") else design.controller
+    assert isinstance(controller, control.LTI)
+    return controller
 
 
 def test_dk_controller_converges_for_200_random_delta(thesis, thesis_reference, dk_controller):
