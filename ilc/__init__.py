@@ -1,7 +1,8 @@
 """The ILC simulator: robust ILC trials, classical ILC laws, the 2-DOF manipulator, adaptive ILC."""
 
 from .sampled import HOLDS, FiniteResponse, SampledLoop, finite_response, hold_equivalent, loop_poles, sampled_loop
-from .robust_ilc import Contraction, RobustILCResult, frequency_contraction, limit_error, rms, robust_ilc, sup
+from .norms import rms, sup
+from .robust_ilc import Contraction, RobustILCResult, frequency_contraction, limit_error, robust_ilc
 from .classical import (
     ClassicalILCResult, UpdateLaw, classical_ilc, contraction_factor, d_type, initial_error_limit, pd_type, pid_type,
 )

@@ -36,6 +36,7 @@ from .actuated_arm import ActuatedArm
 from .dynamics import ArmParameters, _lumped, inertia_matrix
 from .kinematics import end_effector
 from .motor import MotorParameters
+from .norms import rms, sup
 from .trajectory import JointReference, circle, joint_reference
 
 __all__ = ["AdaptiveGains", "AdaptiveILCResult", "adaptive_ilc", "parameter_bound", "composite_energy", "model_from_dict",
@@ -92,7 +93,7 @@ class AdaptiveILCResult:
     theta : ndarray, shape (K, N, 2)
         theta_k(t) after trial k.
     rms, sup : ndarray, shape (K, 2)
-        Error norms per joint and trial, degrees.
+        Error norms of sec. 5.5 per joint and trial (samples 1..N), degrees.
     energy : ndarray, shape (K,)
         Composite energy (6.4) at t = T of each trial.
     theta_bound : ndarray, shape (2,)
@@ -335,7 +336,7 @@ def _result(model, gains, ref, dt, config, out):
     return AdaptiveILCResult(
         dt=dt, reference=ref, joints=out["joints"], end_effector=end_effector(out["joints"], a.a1, a.a2),
         errors=out["errors"], torques=out["torques"], theta=out["theta"],
-        rms=np.sqrt(np.mean(out["errors"] ** 2, axis=1)), sup=np.max(np.abs(out["errors"]), axis=1),
+        rms=rms(np.swapaxes(out["errors"], 1, 2)), sup=sup(np.swapaxes(out["errors"], 1, 2)),
         energy=energy, theta_bound=bound, hf_torque_energy=_hf_energy(out["torques"], dt, config["hf_cutoff"]),
         config=config, gains=gains,
         model={"arm": a.to_dict(), "motors": [m.to_dict() for m in model.motors],

@@ -32,6 +32,7 @@ from ilcbase.lti import as_statespace
 from ilcbase.progress import progress
 
 from ._checks import check_dt, check_iterations
+from .norms import rms, sup
 from .sampled import _hold_matrices, _powers_times, finite_response
 
 __all__ = ["UpdateLaw", "d_type", "pd_type", "pid_type", "contraction_factor", "initial_error_limit",
@@ -184,8 +185,9 @@ def classical_ilc(system, law: UpdateLaw, reference, dt: float, iterations: int 
     x0 = np.zeros(sys.nstates) if x0 is None else _vector(x0, "x0", sys.nstates)
     u = np.zeros((yd.shape[0], sys.ninputs)) if u1 is None else np.asarray(u1, float).reshape(yd.shape[0], -1)
     errors, inputs = _trials(sys, law, yd, dt, K, x0, u)
-    return ClassicalILCResult(dt, law, x0, errors, inputs, np.sqrt(np.mean(errors**2, axis=1)),
-                              np.max(np.abs(errors), axis=1), contraction_factor(sys, law.gamma, dt))
+    by_output = np.swapaxes(errors, 1, 2)
+    return ClassicalILCResult(dt, law, x0, errors, inputs, rms(by_output), sup(by_output),
+                              contraction_factor(sys, law.gamma, dt))
 
 
 def _trials(sys, law, yd, dt, K, x0, u):

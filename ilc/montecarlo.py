@@ -30,7 +30,8 @@ from ._checks import (
     check_learning_filter,
     check_reference,
 )
-from .robust_ilc import _trials, rms
+from .norms import rms
+from .robust_ilc import _trials
 from .sampled import HOLDS, finite_response, hold_equivalent, loop_poles, sampled_loop
 
 __all__ = ["MonteCarloResult", "random_delta", "monte_carlo"]

@@ -28,19 +28,10 @@ from ._checks import (
     check_learning_filter,
     check_reference,
 )
+from .norms import rms, sup
 from .sampled import HOLDS, _balanced, finite_response, hold_equivalent, sampled_loop
 
-__all__ = ["Contraction", "RobustILCResult", "robust_ilc", "limit_error", "frequency_contraction", "rms", "sup"]
-
-
-def rms(e) -> np.ndarray:
-    """RMS norm of sec. 5.5, sqrt(1/N sum e(nT)^2), over the last axis."""
-    return np.sqrt(np.mean(np.square(e), axis=-1))
-
-
-def sup(e) -> np.ndarray:
-    """Sup norm of sec. 5.5, max |e(nT)|, over the last axis."""
-    return np.max(np.abs(e), axis=-1)
+__all__ = ["Contraction", "RobustILCResult", "robust_ilc", "limit_error", "frequency_contraction"]
 
 
 @dataclass(frozen=True)

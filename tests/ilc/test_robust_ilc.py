@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from ilc.records import merge_arrays, split_arrays
-from ilc.robust_ilc import RobustILCResult, frequency_contraction, limit_error, rms, robust_ilc
+from ilc.norms import rms
+from ilc.robust_ilc import RobustILCResult, frequency_contraction, limit_error, robust_ilc
 from ilcbase.errors import ConfigError, DataError, ModelError
 
 DT = 0.004  # the rig's sampling period, thesis sec. 5.6
