@@ -70,3 +70,17 @@ def test_bad_values_exit_2_without_artifact(tmp_path, capsys):
     assert main(["simulate", controller, *BARE, "--truth", str(tmp_path / "g.json"), "-o", str(out)]) == 2
     assert "--truth '" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_filter_option_text_file_and_none(tmp_path):
+    out = tmp_path / "trials.json"
+    controller = str(ilcdata.path("thesis-controller.json"))
+    assert main(["-q", "simulate", controller, *BARE, *SHORT, "--filter", "10/(s+10)", "-o", str(out)]) == 0
+    with_text, _ = read_trials(out)
+    assert main(["-q", "simulate", controller, *BARE, *SHORT, "--filter", str(ilcdata.path("thesis-filter.json")),
+                 "--hold", "foh", "-o", str(out)]) == 0
+    with_file, _ = read_trials(out)
+    assert with_file.hold == "foh" and with_file.systems["filter"].dcgain() == pytest.approx(1.0)
+    assert main(["-q", "simulate", controller, *BARE, *SHORT, "--filter", "none", "-o", str(out)]) == 0
+    without, _ = read_trials(out)
+    assert without.systems["filter"] is None and not np.allclose(without.rms, with_text.rms)
