@@ -1,0 +1,130 @@
+"""``ilc analyze``: robust performance of a controller on the nominal model (thesis (5.1), (5.7)).
+
+Reads the nominal plant and the controller (artifacts or model files), the weights as specs
+(W1 preset, ``tau=..,r0=..,rinf=..`` or TF text, or model files; defaults from a controller
+artifact), and an optional filter in the loop (``--filter 10`` is 10/(s+10)); runs
+``robust.robust_performance`` and writes an "analysis" artifact: peak and frequency, mu of M1,
+their agreement, the bands where (5.1) fails; the curves go to the ``.npz`` sidecar.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import control
+import numpy as np
+
+from ilcbase.artifacts import decode_system, read_artifact, read_system, write_artifact
+from ilcbase.errors import ConfigError
+from ilcbase.progress import status
+from robust import parse_weight, robust_performance
+
+__all__ = ["register", "run"]
+
+_PLANT_KINDS = ("nominal", "plant", "model")
+_DEFAULT_GRID = "1e-3:1e5:3000"
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "analyze", help="robust performance || |W1 S| + |W2 T| ||_inf and mu of M1 (thesis sec. 5.3-5.6)",
+        description="Check the robust performance condition (5.1) of a controller on the nominal model, "
+        "directly and as mu of M1 (5.5); report the peak, its frequency and where the condition fails.")
+    parser.add_argument("--plant", required=True, metavar="NOMINAL.json", help="nominal model Gn (artifact or model)")
+    parser.add_argument("--controller", required=True, metavar="C.json", help="controller artifact or model file")
+    parser.add_argument("--w1", metavar="SPEC", help="performance weight: preset (thesis, unity, high), TF text or a "
+                        "model file (default: the controller artifact's W1)")
+    parser.add_argument("--w2", metavar="SPEC", help="uncertainty weight: 'tau=0.01,r0=0.5,rinf=2', TF text or a "
+                        "model file (default: the controller artifact's W2)")
+    parser.add_argument("--filter", metavar="SPEC", help="filter in the loop: a cut-off in rad/s (10 means "
+                        "10/(s+10)), TF text or a model file")
+    parser.add_argument("--omega", default=_DEFAULT_GRID, metavar="LOW:HIGH:N",
+                        help=f"log-spaced frequency grid in rad/s (default {_DEFAULT_GRID})")
+    parser.add_argument("-o", "--output", type=Path, default=Path("out/analysis.json"),
+                        help="analysis artifact to write (default out/analysis.json)")
+    parser.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    inputs = {"plant": args.plant, "controller": args.controller}
+    Gn = _read(args.plant, "--plant", _PLANT_KINDS)
+    controller = _read_artifact(args.controller, "--controller")
+    C = decode_system(controller.payload["system"], f"--controller '{args.controller}', field 'system'")
+    W1 = _weight(args.w1, "--w1", controller, "w1", inputs)
+    W2 = _weight(args.w2, "--w2", controller, "w2", inputs)
+    F = _filter(args.filter, inputs) if args.filter else None
+    result = robust_performance(C, Gn, W1, W2, _grid(args.omega), filter=F)
+    payload = {
+        "peak": result.peak, "peak_frequency": result.peak_frequency, "mu_peak": result.mu_peak,
+        "mu_peak_frequency": result.mu.peak_frequency, "agreement": result.agreement, "holds": result.holds,
+        "violations": result.violations, "filtered": result.filtered,
+        "closed_loop_poles": result.closed_loop_poles, "plant": Gn, "controller": C, "w1": W1, "w2": W2,
+        "filter": F,
+    }
+    arrays = {"omega": result.omega, "direct": result.direct, "nominal": result.nominal,
+              "stability": result.stability, "mu_upper": result.mu.upper, "mu_lower": result.mu.lower}
+    config = {"omega": args.omega, "filter": args.filter, "w1": args.w1, "w2": args.w2}
+    written = write_artifact(args.output, "analysis", payload, arrays=arrays, inputs=inputs, config=config)
+    _summary(result, written)
+    return 0
+
+
+def _read_artifact(path: str, option: str):
+    if not Path(path).is_file():
+        raise ConfigError(f"{option} '{path}': file not found")
+    artifact = read_artifact(path, ("controller", "model"))
+    if "system" not in artifact.payload:
+        raise ConfigError(f"{option} '{path}': no controller under 'system'; payload keys are "
+                          f"{sorted(artifact.payload)}")
+    return artifact
+
+
+def _read(path: str, option: str, kinds):
+    if not Path(path).is_file():
+        raise ConfigError(f"{option} '{path}': file not found")
+    return read_system(path, kinds)
+
+
+def _weight(spec, option, controller, key, inputs):
+    if spec is None:
+        if controller.payload.get(key) is None:
+            raise ConfigError(f"{option} is needed: '{controller.path}' carries no '{key}' "
+                              f"(e.g. {option} {'thesis' if key == 'w1' else 'tau=0.01,r0=0.5,rinf=2'})")
+        return decode_system(controller.payload[key], f"'{controller.path}', field '{key}'")
+    if spec.endswith(".json"):
+        inputs[option.lstrip("-")] = spec
+        return _read(spec, option, ("model", "weight"))
+    return parse_weight(spec, name=option)
+
+
+def _filter(spec: str, inputs):
+    try:
+        cutoff = float(spec)
+    except ValueError:
+        return _weight(spec, "--filter", None, "filter", inputs)
+    if not np.isfinite(cutoff) or cutoff <= 0:
+        raise ConfigError(f"--filter {spec!r}: a cut-off frequency must be positive (rad/s)")
+    return control.tf([cutoff], [1.0, cutoff])
+
+
+def _grid(text: str) -> np.ndarray:
+    parts = text.split(":")
+    try:
+        low, high, count = float(parts[0]), float(parts[1]), int(parts[2])
+    except (IndexError, ValueError):
+        raise ConfigError(f"--omega {text!r}: expected LOW:HIGH:N, e.g. {_DEFAULT_GRID}") from None
+    if len(parts) != 3 or not 0 < low < high or count < 3 or not np.isfinite(high):
+        raise ConfigError(f"--omega {text!r}: expected 0 < LOW < HIGH and N >= 3, e.g. {_DEFAULT_GRID}")
+    return np.logspace(np.log10(low), np.log10(high), count)
+
+
+def _summary(result, path: Path) -> None:
+    verdict = "holds" if result.holds else "is violated"
+    print(f"robust performance (5.1): peak |W1 S| + |W2 T| = {result.peak:.5g} at {result.peak_frequency:.4g} rad/s; "
+          f"condition {verdict}")
+    print(f"mu(M1) (5.7): peak {result.mu_peak:.5g} at {result.mu.peak_frequency:.4g} rad/s "
+          f"(agrees with the direct formula to {result.agreement:.1e})")
+    for low, high in result.violations:
+        print(f"  |W1 S| + |W2 T| > 1 from {low:.4g} to {high:.4g} rad/s")
+    status(f"wrote {path}")
