@@ -13,8 +13,8 @@ Issue 3 target: the mu upper bound over 1,000 frequencies >= 100x faster than dk
   distillation column with the inverse-based controller (Skogestad & Postlethwaite 2005,
   sec. 8.11.3; mu_RP = 5.77 printed), 1e-3..1e3 rad/s.
 
-dkpy runs with its default solver settings (Clarabel at 1e-9, bisection rtol 1e-4) on one
-process (``--dkpy-jobs 1``) so that both sides use one core; ``--dkpy-jobs -1`` lets joblib
+dkpy runs with its default solver settings (Clarabel at 1e-9, bisection rtol 1e-4, atol 1e-5;
+``--dkpy-rtol``/``--dkpy-atol`` change the bisection) on one process (``--dkpy-jobs 1``) so that both sides use one core; ``--dkpy-jobs -1`` lets joblib
 use every core. Ours is timed as the best of ``--repeat`` runs; dkpy once (it takes minutes).
 Where the two differ by more than 1e-4, the script reports our lower bound there: when it
 equals our upper bound, mu is known exactly and the difference is dkpy's bisection and LMI
@@ -64,10 +64,11 @@ def time_ours(M, blocks, omega, repeat: int):
     return best, result
 
 
-def time_dkpy(M, blocks, jobs: int):
+def time_dkpy(M, blocks, args):
     import dkpy
 
-    solver = dkpy.SsvLmiBisection(n_jobs=None if jobs == 1 else jobs)
+    solver = dkpy.SsvLmiBisection(n_jobs=None if args.dkpy_jobs == 1 else args.dkpy_jobs,
+                                  bisection_rtol=args.dkpy_rtol, bisection_atol=args.dkpy_atol)
     start = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")   # dkpy warns when a bisection start had to be raised
@@ -80,7 +81,14 @@ def time_dkpy(M, blocks, jobs: int):
 
 def compare(name: str, M, blocks, omega, args) -> None:
     ours_time, ours = time_ours(M, blocks, omega, args.repeat)
-    dkpy_time, theirs = time_dkpy(M, blocks, args.dkpy_jobs)
+    try:
+        dkpy_time, theirs = time_dkpy(M, blocks, args)
+    except BaseException as exc:   # Clarabel's Rust panics surface as BaseException, not Exception
+        if isinstance(exc, KeyboardInterrupt):
+            raise
+        print(f"\n{name}: robust.mussv {ours_time:.3f} s (peak {ours.peak:.6f}); dkpy failed: "
+              f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}")
+        return
     relative = theirs / ours.upper - 1.0
     far = np.abs(relative) > 1e-4
     print(f"\n{name}: {omega.size} frequencies, blocks {blocks}")
@@ -90,6 +98,11 @@ def compare(name: str, M, blocks, omega, args) -> None:
     print(f"  speed-up {dkpy_time / ours_time:.0f}x; upper bounds: max |dkpy/ours - 1| = {np.abs(relative).max():.2e}, "
           f"median {np.median(np.abs(relative)):.1e}, {100 * np.mean(~far):.1f} % within 1e-4, "
           f"dkpy below ours by at most {max(0.0, -relative.min()):.1e}")
+    resolved = ours.upper >= args.dkpy_atol / args.dkpy_rtol
+    if resolved.any():
+        print(f"  where mu >= {args.dkpy_atol / args.dkpy_rtol:g} (dkpy's bisection atol <= rtol * mu): "
+              f"max |dkpy/ours - 1| = {np.abs(relative[resolved]).max():.2e}, "
+              f"{100 * np.mean(np.abs(relative[resolved]) <= 1e-4):.1f} % within 1e-4")
     if far.any():
         exact = ours.gap[far] <= 1e-9
         print(f"  at the {far.sum()} frequencies beyond 1e-4, our lower bound equals our upper bound to 1e-9 at "
@@ -100,7 +113,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frequencies", type=int, default=1000)
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--dkpy-jobs", type=int, default=1)
+    parser.add_argument("--dkpy-jobs", type=int, default=1, help="joblib processes of dkpy (-1: all cores)")
+    parser.add_argument("--dkpy-rtol", type=float, default=1e-4, help="dkpy bisection rtol (its default 1e-4)")
+    parser.add_argument("--dkpy-atol", type=float, default=1e-5, help="dkpy bisection atol (its default 1e-5)")
     args = parser.parse_args()
     w_thesis = np.logspace(-3, 5, args.frequencies)
     compare("thesis M1 (5.5)", thesis_m1(w_thesis), [[1, 1], [1, 1]], w_thesis, args)

@@ -1,5 +1,8 @@
 """Test fixtures of tests/robust.
 
+``random_stable``: seeded random stable state-space systems (python-control's ``rss`` draws
+from numpy's global generator, which a test must not depend on).
+
 ``thesis_mq``: M_Q of thesis eq. (5.8) built state by state for the synthesis tests
 (H-infinity, D-K iteration), independently of the library's own construction.
 
@@ -20,6 +23,7 @@ from __future__ import annotations
 import warnings
 
 import control
+import control
 import cvxpy as cp
 import numpy as np
 import pytest
@@ -29,6 +33,24 @@ import ilcdata
 from robust.blocks import block_structure
 
 _TRACE_CAP = 1e3
+
+
+@pytest.fixture
+def random_stable():
+    """Factory (rng, n, p, q, dt=0.0, strictly_proper=False) -> stable StateSpace."""
+    return _random_stable
+
+
+def _random_stable(rng, n, p, q, dt=0.0, strictly_proper=False) -> control.StateSpace:
+    A = rng.standard_normal((n, n))
+    eig = np.linalg.eigvals(A)
+    if dt:
+        A = A * (0.9 / np.abs(eig).max())
+    else:
+        A = A - (eig.real.max() + 0.5 + rng.random()) * np.eye(n)
+    B, C = rng.standard_normal((n, q)), rng.standard_normal((p, n))
+    D = np.zeros((p, q)) if strictly_proper else rng.standard_normal((p, q))
+    return control.ss(A, B, C, D, dt)
 
 
 @pytest.fixture

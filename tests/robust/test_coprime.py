@@ -58,4 +58,4 @@ def test_errors():
     with pytest.raises(ConfigError, match="'poles': method='place' needs 3 poles"):
         coprime_factors(GN, "place", poles=[-1.0])
     with pytest.raises(ModelError, match="expected a SISO system"):
-        coprime_factors(control.rss(2, 2, 1))
+        coprime_factors(control.ss(-np.eye(2), np.ones((2, 1)), np.eye(2), np.zeros((2, 1))))

@@ -9,12 +9,6 @@ from robust.lft import lft_lower, lft_upper
 W = np.logspace(-1, 2, 25)
 
 
-def _random_system(rng, n, p, q, dt=0):
-    sys = control.rss(n, p, q) if dt == 0 else control.drss(n, p, q)
-    D = rng.standard_normal((p, q))
-    return control.ss(sys.A, sys.B, sys.C, D, dt)
-
-
 def _reference_lower(M, K):
     """Zhou, Doyle & Glover (10.1), one frequency at a time with an explicit inverse."""
     nu, ny = K.shape
@@ -45,10 +39,10 @@ def test_upper_lft_of_data_matches_definition():
 
 
 @pytest.mark.parametrize("dt", [0, 0.01])
-def test_system_lfts_agree_with_their_frequency_responses(dt):
+def test_system_lfts_agree_with_their_frequency_responses(dt, random_stable):
     rng = np.random.default_rng(5)
-    M = _random_system(rng, 4, 4, 3, dt)
-    K = _random_system(rng, 2, 2, 1, dt)
+    M = random_stable(rng, 4, 4, 3, dt)
+    K = random_stable(rng, 2, 2, 1, dt)
     K = control.ss(K.A, K.B, K.C, 0.1 * K.D, dt)
     lower = lft_lower(M, K)
     assert isinstance(lower, control.StateSpace) and lower.nstates == 6 and lower.dt == M.dt

@@ -128,8 +128,8 @@ def _distillation(w):
     return np.block([[WI * TI, WI * K @ S], [WP * S @ G, WP * S]])
 
 
-def test_system_and_frd_inputs():
-    sys = control.ss(control.rss(3, 2, 2, strictly_proper=False))
+def test_system_and_frd_inputs(random_stable):
+    sys = random_stable(np.random.default_rng(19), 3, 2, 2)
     w = np.logspace(-1, 1, 7)
     direct = mussv(sys, [[1, 1], [1, 1]], w)
     frd = control.frd(sys, w)

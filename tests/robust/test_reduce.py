@@ -54,23 +54,19 @@ def test_hankel_singular_values_are_realization_independent():
     assert hsv[0] <= peak <= 2 * hsv.sum()
 
 
-def test_truncation_is_balanced():
-    rng = np.random.default_rng(22)
-    sys = control.rss(6, 2, 2)
+def test_truncation_is_balanced(random_stable):
+    sys = random_stable(np.random.default_rng(22), 6, 2, 2)
     r = balanced_reduction(sys, 3, "truncate")
     A, B, C = r.system.A, r.system.B, r.system.C
     Wc = scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T)
     Wo = scipy.linalg.solve_continuous_lyapunov(A.T, -C.T @ C)
     np.testing.assert_allclose(Wc, np.diag(r.hsv[:3]), atol=1e-8 * r.hsv[0])
     np.testing.assert_allclose(Wo, np.diag(r.hsv[:3]), atol=1e-8 * r.hsv[0])
-    del rng
 
 
 @pytest.mark.parametrize("dt", [0, 0.01])
-def test_mimo_continuous_and_discrete(dt):
-    rng = np.random.default_rng(23 if dt == 0 else 24)
-    base = control.rss(8, 2, 3) if dt == 0 else control.drss(8, 2, 3)
-    sys = control.ss(base.A, base.B, base.C, rng.standard_normal((2, 3)), dt)
+def test_mimo_continuous_and_discrete(dt, random_stable):
+    sys = random_stable(np.random.default_rng(23), 8, 2, 3, dt)
     for method in ("spa", "truncate"):
         r = balanced_reduction(sys, 4, method)
         assert r.system.nstates == 4 and r.system.dt == sys.dt
