@@ -7,13 +7,15 @@ from .lft import lft_lower, lft_upper
 from .blocks import BlockStructure, block_structure
 from .mussv import MussvResult, mussv, structured_singular_value
 from .hinf import HinfResult, check_hinf_assumptions, hinf_norm, hinf_synthesis, hinfsyn
-from .dfit import MagnitudeFit, fit_magnitude, fitmagfrd
+from .dfit import MagnitudeFit, fit_magnitude, fitmagfrd, iter_magnitude_fits
 from .export import DiscreteController, c2d, discretize, export_controller, read_export, read_mat
 from .coprime import CoprimeFactors, coprime_factors
 from .youla import generalized_plant, m1_interconnection, youla_controller, youla_parameter
 from .stability import check_stabilizing, closed_loop_poles
 from .performance import RobustPerformance, robust_performance
 from .reduce import ReductionResult, balanced_reduction, balred, hankel_singular_values
+from .dksyn import DKIteration, MusynResult, dksyn, musyn
+from .rilc import ReducedController, RilcDesign, design_rilc
 
 __all__ = [
     "parse_tf",
@@ -40,6 +42,7 @@ __all__ = [
     "MagnitudeFit",
     "fit_magnitude",
     "fitmagfrd",
+    "iter_magnitude_fits",
     # export for a real-time target
     "DiscreteController",
     "discretize",
@@ -61,4 +64,12 @@ __all__ = [
     "balanced_reduction",
     "balred",
     "hankel_singular_values",
+    # mu-synthesis by D-K iteration and the robust ILC design
+    "DKIteration",
+    "MusynResult",
+    "musyn",
+    "dksyn",
+    "ReducedController",
+    "RilcDesign",
+    "design_rilc",
 ]

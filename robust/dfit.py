@@ -23,15 +23,24 @@ from dataclasses import dataclass
 import control
 import numpy as np
 import scipy.optimize
+import scipy.signal
 
 from ilcbase.artifacts import decode_array, encode_array
 from ilcbase.errors import ConfigError, DataError
 
-__all__ = ["MagnitudeFit", "fit_magnitude", "fitmagfrd"]
+__all__ = ["MagnitudeFit", "fit_magnitude", "iter_magnitude_fits", "fitmagfrd"]
 
-_ZETA_MIN, _ZETA_MAX = 0.02, 1e3
+# Damping of a quadratic: >= 0.02 keeps roots off the imaginary axis; <= 10 keeps its two
+# real roots within a factor of 400, so no root lies far below the data's range.
+_ZETA_MIN, _ZETA_MAX = 0.02, 10.0
 _SPAN = 100.0  # corner frequencies may lie up to this factor outside the data's range
 _MAX_AUTO_ORDER = 8
+# A warm start is kept unless another start lowers the cost below this fraction of it.
+_WARM_PREFERENCE = 1.0 / 0.9
+_VF_ITERATIONS = 8
+_LM_TOL = 1e-7   # relative change of cost and parameters at which a refinement stops
+_LM_EVALUATIONS = 30   # per parameter: flat directions (near-cancelling pairs) make LM crawl
+_PHASE_STEP, _PHASE_PAD = 0.02, 6.0    # grid step and flat extension (in ln w) of the phase integral
 
 
 @dataclass(frozen=True)
@@ -138,7 +147,7 @@ def fit_magnitude(
         max_order = _check_order(max_order, omega, "max_order")
         return _fit_auto(omega, magnitude, weight, float(tol), max_order)
     order = _check_order(order, omega, "order")
-    return _fit_orders(omega, magnitude, weight, order)[-1]
+    return list(_iter_orders(omega, magnitude, weight, order))[-1]
 
 
 fitmagfrd = fit_magnitude
@@ -174,6 +183,20 @@ def _check_order(order, omega, name) -> int:
     return int(order)
 
 
+def iter_magnitude_fits(omega, magnitude, max_order: int, *, weight=None, initial=None):
+    """Yield the fits of order 0, 1, ..., ``max_order``, each continued from the one before.
+
+    Lazy, for callers that choose the order by their own criterion and stop early (the D-K
+    iteration takes the lowest order whose scaled mu bound follows the pointwise one).
+    Arguments as for :func:`fit_magnitude`; the weighted least-squares cost is nonincreasing
+    along the sequence. ``initial``: fits of similar data indexed by order (e.g. the previous
+    D-K iteration's), used as warm starts.
+    """
+    omega, magnitude, weight = _check_data(omega, magnitude, weight)
+    max_order = _check_order(max_order, omega, "max_order")
+    return _iter_orders(omega, magnitude, weight, max_order, initial)
+
+
 def _fit_auto(omega, magnitude, weight, tol, max_order) -> MagnitudeFit:
     fits = []
     for fit in _iter_orders(omega, magnitude, weight, max_order):
@@ -183,18 +206,116 @@ def _fit_auto(omega, magnitude, weight, tol, max_order) -> MagnitudeFit:
     return min(fits, key=lambda f: (f.max_log_error, f.order))
 
 
-def _fit_orders(omega, magnitude, weight, order) -> list[MagnitudeFit]:
-    return list(_iter_orders(omega, magnitude, weight, order))
+def _iter_orders(omega, magnitude, weight, max_order, initial=None):
+    """Fits of order 0, 1, ..., max_order.
 
-
-def _iter_orders(omega, magnitude, weight, max_order):
-    """Fits of order 0, 1, ..., max_order, each continued from the previous one."""
+    Each order refines its starts and keeps the best. Without ``initial`` the starts are the
+    previous order's fit with one pole-zero pair added (greedy continuation, which makes
+    the cost nonincreasing in the order) and a vector fit of the minimum-phase response (a
+    global start, :func:`_vector_fit_start`). With ``initial`` (fits of similar data indexed
+    by order, e.g. the previous D-K iteration's) the warm start replaces the continuation,
+    and it is kept unless the vector fit is clearly better, so fits of slowly changing data
+    change slowly too.
+    """
     problem = _Problem(omega, magnitude, weight)
     theta = np.array([np.sum(weight * np.log(magnitude)) / np.sum(weight)])
     yield problem.result(theta, 0)
     for order in range(1, max_order + 1):
-        theta = problem.extend(theta, order)
+        warm = initial[order] if initial is not None and order < len(initial) else None
+        if warm is not None and warm.order == order:
+            theta, cost = problem.refine(_theta_of(warm, problem.scale), order)
+            cost *= 1.0 / _WARM_PREFERENCE
+        else:
+            theta, cost = problem.extend(theta, order)
+        vf = _vector_fit_start(problem, order)
+        if vf is not None:
+            trial, trial_cost = problem.refine(vf, order)
+            if trial_cost < cost:
+                theta, cost = trial, trial_cost
         yield problem.result(theta, order)
+
+
+def _theta_of(fit: MagnitudeFit, scale: float) -> np.ndarray:
+    """Normalized parameters of a fit (inverse of :func:`_factors`)."""
+    return _theta_of_roots(fit.gain, fit.zeros / scale, fit.poles / scale, fit.order)
+
+
+def _theta_of_roots(gain, zeros, poles, order) -> np.ndarray:
+    """Parameters for left-half-plane roots (normalized): complex pairs and pairs of real
+    roots become quadratics, a leftover real root the first-order factor."""
+    theta = [math.log(gain)]
+    single = []
+    for roots in (zeros, poles):
+        quads, rest = _quadratics(roots)
+        single.append(rest)
+        theta_roots = []
+        for wn, zeta in quads:
+            theta_roots += [math.log(wn), math.log(min(max(zeta, _ZETA_MIN), _ZETA_MAX))]
+        theta.append(theta_roots)
+    pairs = []
+    for k in range(order // 2):
+        pairs += theta[1][2 * k:2 * k + 2] + theta[2][2 * k:2 * k + 2]
+    tail = [math.log(single[0]), math.log(single[1])] if order % 2 else []
+    return np.array([theta[0]] + pairs + tail)
+
+
+def _quadratics(roots):
+    """(w_n, zeta) of conjugate pairs and of consecutive real roots; the odd real root left."""
+    roots = np.asarray(roots, dtype=complex)
+    upper = roots[roots.imag > 1e-12 * np.maximum(1.0, np.abs(roots))]
+    real = np.sort(-np.abs(roots[np.abs(roots.imag) <= 1e-12 * np.maximum(1.0, np.abs(roots))].real))
+    quads = [(abs(r), max(-r.real, 1e-300) / abs(r)) for r in upper]
+    for a, b in zip(real[0::2], real[1::2]):
+        wn = math.sqrt(a * b)
+        quads.append((wn, -(a + b) / (2 * wn)))
+    rest = -real[-1] if real.size % 2 else None
+    return quads, rest
+
+
+def _vector_fit_start(problem, order):
+    """Parameters from a vector fit (Gustavsen & Semlyen 1999) of the minimum-phase response
+    with the data's magnitude, its phase from Bode's gain-phase relation; None if degenerate."""
+    s = np.concatenate([problem.s, np.conj(problem.s)])
+    f = np.exp(np.concatenate([problem.target + 1j * problem.phase, problem.target - 1j * problem.phase]))
+    w = np.concatenate([problem.sqrt_w, problem.sqrt_w]) / np.abs(f)   # relative error
+    band = np.abs(problem.s[[0, -1]])
+    poles = -np.logspace(np.log10(band[0]), np.log10(band[1]), order).astype(complex)
+    ones = np.ones(s.size)
+    for _ in range(_VF_ITERATIONS):
+        phi = 1.0 / (s[:, None] - poles[None, :])
+        M = np.hstack([phi, ones[:, None], -f[:, None] * phi]) * w[:, None]
+        x = np.linalg.lstsq(M, f * w, rcond=None)[0]
+        poles = _lhp(np.linalg.eigvals(np.diag(poles) - np.outer(np.ones(order), x[order + 1:])))
+    phi = 1.0 / (s[:, None] - poles[None, :])
+    x = np.linalg.lstsq(np.hstack([phi, ones[:, None]]) * w[:, None], f * w, rcond=None)[0]
+    d = x[order]
+    if not np.isfinite(d) or abs(d) < 1e-12 * np.max(np.abs(f)):
+        return None
+    zeros = _lhp(np.linalg.eigvals(np.diag(poles) - np.outer(np.ones(order), x[:order]) / d))
+    if not (np.all(np.isfinite(zeros)) and np.all(zeros.real < 0) and np.all(poles.real < 0)):
+        return None
+    return _theta_of_roots(abs(d), zeros, poles, order)
+
+
+def _lhp(roots):
+    """Real-coefficient roots reflected into the left half-plane (magnitude on j w unchanged)."""
+    roots = np.roots(np.real(np.poly(roots))) if roots.size else roots
+    return -np.abs(roots.real) + 1j * roots.imag
+
+
+def _minimum_phase(omega_n, log_mag):
+    """Phase of the minimum-phase function with log-magnitude ``log_mag`` (Bode 1945):
+    phi(u0) = (1/pi) int dA/du ln coth(|u - u0| / 2) du, u = ln w, the data extended flat."""
+    u = np.log(omega_n)
+    h = min(_PHASE_STEP, float(np.min(np.diff(u))) if u.size > 1 else _PHASE_STEP)
+    grid = np.arange(u[0] - _PHASE_PAD, u[-1] + _PHASE_PAD + h, h)
+    slope = np.gradient(np.interp(grid, u, log_mag), h)
+    x = np.arange(-(grid.size - 1), grid.size) * h
+    with np.errstate(divide="ignore"):
+        kernel = np.log(1.0 / np.tanh(np.abs(x) / 2.0))
+    kernel[grid.size - 1] = math.log(4.0 / h) + 1.0        # mean over the cell at u = u0
+    phase = scipy.signal.fftconvolve(slope, kernel)[grid.size - 1:2 * grid.size - 1] * h / math.pi
+    return np.interp(u, grid, phase)
 
 
 class _Problem:
@@ -204,31 +325,43 @@ class _Problem:
         self.omega, self.magnitude, self.weight = omega, magnitude, weight
         self.scale = math.sqrt(omega[0] * omega[-1])
         self.s = 1j * omega / self.scale
+        self.w2 = (omega / self.scale) ** 2
         self.target = np.log(magnitude)
         self.sqrt_w = np.sqrt(weight)
         self.lo, self.hi = omega[0] / self.scale / _SPAN, omega[-1] / self.scale * _SPAN
+        self.phase = _minimum_phase(omega / self.scale, self.target)
 
     def log_mag(self, theta, order):
         return self.terms(theta, order)[0]
 
     def terms(self, theta, order):
-        """ln|d| and its Jacobian with respect to theta, at every grid point."""
-        s = self.s
-        value = np.full(s.shape, theta[0])
-        jac = np.zeros((s.size, theta.size))
+        """ln|d| and its Jacobian with respect to theta, at every grid point.
+
+        On s = j w a quadratic is (w_n^2 - w^2) + j 2 zeta w_n w, so everything is real:
+        with a = w_n^2 - w^2, b = 2 zeta w_n w, Q = a^2 + b^2, ln|.| = ln(Q) / 2,
+        d/d ln w_n = (2 a w_n^2 + b^2) / Q and d/d ln zeta = b^2 / Q.
+        """
+        w2 = self.w2[:, None]
+        jac = np.empty((w2.shape[0], theta.size))
         jac[:, 0] = 1.0
-        for k in range(order // 2):
-            for sign, col in ((1.0, 1 + 4 * k), (-1.0, 3 + 4 * k)):
-                wn, zeta = np.exp(theta[col]), np.exp(theta[col + 1])
-                quad = s * s + 2 * zeta * wn * s + wn * wn
-                value += sign * np.log(np.abs(quad))
-                jac[:, col] = sign * np.real((2 * zeta * wn * s + 2 * wn * wn) / quad)
-                jac[:, col + 1] = sign * np.real(2 * zeta * wn * s / quad)
+        value = np.full(w2.shape[0], theta[0])
+        npairs = order // 2
+        if npairs:
+            pairs = np.exp(theta[1:1 + 4 * npairs].reshape(npairs, 2, 2))   # [pair, zero/pole, (wn, zeta)]
+            sign = np.array([1.0, -1.0])
+            wn2 = pairs[:, :, 0] ** 2
+            a = wn2.reshape(1, -1) - w2
+            b2 = 4.0 * (pairs[:, :, 1] ** 2 * wn2).reshape(1, -1) * w2
+            Q = a * a + b2
+            value += 0.5 * np.log(Q) @ np.tile(sign, npairs)
+            signs = np.tile(sign, npairs)[None, :]
+            jac[:, 1:1 + 4 * npairs:2] = signs * (2 * a * wn2.reshape(1, -1) + b2) / Q
+            jac[:, 2:2 + 4 * npairs:2] = signs * b2 / Q
         if order % 2:
-            for sign, col in ((1.0, theta.size - 2), (-1.0, theta.size - 1)):
-                root = np.exp(theta[col])
-                value += sign * np.log(np.abs(s + root))
-                jac[:, col] = sign * np.real(root / (s + root))
+            r2 = np.exp(2 * theta[-2:])[None, :]
+            value += 0.5 * (np.log(w2 + r2[:, :1]) - np.log(w2 + r2[:, 1:]))[:, 0]
+            frac = r2 / (w2 + r2)
+            jac[:, -2], jac[:, -1] = frac[:, 0], -frac[:, 1]
         return value, jac
 
     def bounds(self, order):
@@ -244,27 +377,44 @@ class _Problem:
         return np.array(lo), np.array(hi)
 
     def refine(self, theta, order):
-        def fun(th):
-            return self.sqrt_w * (self.log_mag(th, order) - self.target)
+        """Levenberg-Marquardt (MINPACK) from ``theta`` on box-free coordinates.
 
-        def jac(th):
-            return self.sqrt_w[:, None] * self.terms(th, order)[1]
-
+        Each bounded parameter is ``mid + half * tanh(phi)``, so the iterates stay inside the
+        box without the trust-region machinery of a bounded solver (several times faster).
+        """
         lo, hi = self.bounds(order)
-        theta = np.clip(theta, lo + 1e-12, hi - 1e-12)
-        sol = scipy.optimize.least_squares(fun, theta, jac=jac, bounds=(lo, hi), method="trf",
-                                           x_scale="jac", max_nfev=200 * theta.size)
-        return sol.x, float(sol.cost)
+        free = ~np.isfinite(lo)
+        lo, hi = np.where(free, -1.0, lo), np.where(free, 1.0, hi)
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+
+        def to_theta(phi):
+            return np.where(free, phi, mid + half * np.tanh(phi))
+
+        def fun(phi):
+            return self.sqrt_w * (self.log_mag(to_theta(phi), order) - self.target)
+
+        def jac(phi):
+            slope = np.where(free, 1.0, half * (1.0 - np.tanh(phi) ** 2))
+            return self.sqrt_w[:, None] * self.terms(to_theta(phi), order)[1] * slope[None, :]
+
+        ratio = np.clip((theta - mid) / half, -1 + 1e-9, 1 - 1e-9)
+        phi = np.where(free, theta, np.arctanh(ratio))
+        sol = scipy.optimize.least_squares(fun, phi, jac=jac, method="lm", x_scale="jac",
+                                           ftol=_LM_TOL, xtol=_LM_TOL, max_nfev=_LM_EVALUATIONS * theta.size)
+        return to_theta(sol.x), float(sol.cost)
+
+    def cost(self, theta, order) -> float:
+        return float(0.5 * np.sum((self.sqrt_w * (self.log_mag(theta, order) - self.target)) ** 2))
 
     def extend(self, theta, order):
-        """Best order-``order`` fit started from an order-(order - 1) fit plus one new pair."""
+        """Best order-``order`` fit (and its cost) from an order-(order - 1) fit plus one new pair."""
         best, best_cost = None, np.inf
         for z, p in self._candidates(theta, order - 1):
             start = _add_factor(theta, order - 1, math.log(z), math.log(p))
             trial, cost = self.refine(start, order)
             if cost < best_cost:
                 best, best_cost = trial, cost
-        return best
+        return best, best_cost
 
     def _candidates(self, theta, order):
         """New zero/pole pairs at the frequencies where the weighted residual is largest."""
@@ -275,10 +425,13 @@ class _Problem:
             if all(abs(math.log(self.omega[i] / self.omega[j])) > 0.5 for j in chosen):
                 chosen.append(i)
                 centers.append(abs(self.s[i]))
-            if len(chosen) == 3:
+            if len(chosen) == 2:
                 break
-        # (c, c) reproduces the previous fit, so the cost cannot grow with the order.
-        return [(centers[0], centers[0])] + [(c * f, c / f) for c in centers for f in (2.0, 0.5)]
+        # A cancelling pair (c, c) reproduces the previous fit, so the cost cannot grow with the
+        # order; merged with a first-order factor (a, b) it is placed at sqrt(a b), which keeps
+        # both new quadratics within the damping bound.
+        cancel = math.sqrt(math.prod(np.exp(theta[-2:]))) if order % 2 else centers[0]
+        return [(cancel, cancel)] + [(c * f, c / f) for c in centers[:2] for f in (2.0, 0.5)]
 
     def result(self, theta, order) -> MagnitudeFit:
         gain, zeros, poles = _factors(theta, order, self.scale)

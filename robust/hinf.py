@@ -4,7 +4,8 @@ The controller comes from SLICOT's SB10AD (Glover-Doyle formulas with loop shift
 ``slycot.sb10ad``) called for one gamma at a time; the optimal gamma is bracketed and
 bisected here, so the tolerance is ours and stated, and no search starts from 1e100.
 Every gamma counts as achieved only after the closed loop ``F_l(P, K)`` has been rebuilt
-from ``P`` and ``K``, found stable, and its H-infinity norm (SLICOT AB13DD) found <= gamma.
+from ``P`` and ``K``, found stable, and its H-infinity norm (SLICOT AB13DD) found <= gamma
+(to a tenth of the bisection tolerance).
 
 References: Glover & Doyle (1988), "State-space formulae for all stabilizing controllers
 that satisfy an H-infinity norm bound"; Zhou, Doyle & Glover, *Robust and Optimal Control*
@@ -35,8 +36,10 @@ __all__ = ["HinfResult", "hinf_synthesis", "hinfsyn", "check_hinf_assumptions", 
 # matrices, which also happen only for gamma close to or below the optimum.
 _INFEASIBLE_INFO = frozenset({6, 7, 8, 9, 11, 12})
 _SQRT_EPS = math.sqrt(np.finfo(float).eps)
-# A recomputed closed-loop norm may exceed gamma by rounding only.
-_NORM_SLACK = 1e-7
+# Near the optimum SB10AD's central controller may exceed its gamma by a few 1e-6 relative
+# (ill-conditioned Riccati solutions); a gamma counts as achieved when the rebuilt closed
+# loop's norm is within this fraction of the bisection tolerance of it.
+_NORM_SLACK_FRACTION = 0.1
 _GROWTH = 4.0
 
 
@@ -52,7 +55,8 @@ class HinfResult:
     closed_loop : StateSpace
         ``F_l(P, K)`` rebuilt from P and K (not SB10AD's own closed loop).
     gamma : float
-        The bound K was built for; ``achieved_norm <= gamma``.
+        The level K was built for; ``achieved_norm <= gamma (1 + rtol / 10)`` (near the
+        optimum SB10AD's controller may exceed its level by rounding, a few 1e-6 relative).
     gamma_lower : float
         The largest gamma proved infeasible (SB10AD found no admissible controller), or the
         Parrott lower bound from D11 when no tried gamma failed. The optimum lies in
@@ -318,8 +322,9 @@ def _balanced(P) -> control.StateSpace:
 class _Search:
     """SB10AD calls at single gammas, each verified on the rebuilt closed loop."""
 
-    def __init__(self, P, nmeas, ncon):
+    def __init__(self, P, nmeas, ncon, rtol):
         self.P, self.nmeas, self.ncon = P, nmeas, ncon
+        self.slack = _NORM_SLACK_FRACTION * rtol
         self.evaluations = 0
 
     def attempt(self, gamma):
@@ -339,13 +344,13 @@ class _Search:
         if not margin > 0.0:
             return None
         norm, peak = hinf_norm(N)
-        if not norm <= gamma * (1.0 + _NORM_SLACK):
+        if not norm <= gamma * (1.0 + self.slack):
             return None
         return K, N, norm, peak, margin, tuple(float(r) for r in out[-1])
 
 
 def _bisect(P, nmeas, ncon, low, high, rtol, gamma_max) -> HinfResult:
-    search = _Search(P, nmeas, ncon)
+    search = _Search(P, nmeas, ncon, rtol)
     best = search.attempt(high)
     while best is None:
         low, high = high, high * _GROWTH

@@ -130,3 +130,52 @@ def thesis_mq_by_hand(plant="thesis-g2r", w1="thesis-w1", w2="thesis-w2"):
 @pytest.fixture(scope="session")
 def thesis_mq():
     return thesis_mq_by_hand()
+
+
+def distillation_by_hand():
+    """Skogestad & Postlethwaite (2005), sec. 8.12.4: the distillation column (8.143) with
+    input uncertainty w_I = (s + 0.2)/(0.5 s + 1) and performance weight
+    w_P = (s/2 + 0.05)/(s + 1e-6) (the integrator moved to -1e-6, as in the book's scripts).
+
+    Inputs [d_I (2, from Delta_I), w (2, reference/disturbance), u (2)], outputs
+    [w_I u (2), w_P (G (u + d_I) + w) (2), -(G (u + d_I) + w) (2)], so N = F_l(P, K) is
+    closed by Delta = diag(delta_1, delta_2, Delta_P (2x2)): blocks [[1,1],[1,1],[2,2]].
+    """
+    G0 = np.array([[87.8, -86.4], [108.2, -109.6]])
+    # G = G0 / (75 s + 1) per output: x_g' = (-x_g + G0 (u + d_I)) / 75, G (u + d_I) = x_g.
+    # w_P = 0.5 + (0.05 - 0.5e-6)/(s + 1e-6); w_I = 2 - 3.6/(s + 2).
+    A = np.zeros((6, 6))
+    B = np.zeros((6, 6))
+    C = np.zeros((6, 6))
+    D = np.zeros((6, 6))
+    kp = 0.05 - 0.5e-6
+    for i in range(2):
+        g, p, q = i, 2 + i, 4 + i           # states: G output i, w_P channel i, w_I channel i
+        A[g, g] = -1 / 75
+        B[g, 0:2] = G0[i] / 75
+        B[g, 4:6] = G0[i] / 75
+        A[p, p], A[p, g], B[p, 2 + i] = -1e-6, 1.0, 1.0      # integrates e_i = x_g,i + w_i
+        A[q, q], B[q, 4 + i] = -2.0, 1.0                      # filters u_i
+        C[i, q], D[i, 4 + i] = -3.6, 2.0                      # z_I = w_I u
+        C[2 + i, p], C[2 + i, g], D[2 + i, 2 + i] = kp, 0.5, 0.5   # z_P = w_P e
+        C[4 + i, g], D[4 + i, 2 + i] = -1.0, -1.0             # y = -e
+    return control.ss(A, B, C, D)
+
+
+@pytest.fixture(scope="session")
+def distillation():
+    return distillation_by_hand()
+
+
+THESIS_DENSE = np.logspace(-3, 5, 3000)   # issue 4: >= 2,000 points from 1e-3 to 1e5 rad/s
+
+
+@pytest.fixture(scope="session")
+def thesis_design():
+    """The thesis design of sec. 5.5 (link 2, W1 = 1/(0.09 s + 1)), computed once per session."""
+    from robust.rilc import design_rilc
+
+    history = []
+    design = design_rilc(ilcdata.load_model("thesis-g2r"), ilcdata.load_model("thesis-w1"),
+                         ilcdata.load_model("thesis-w2"), omega_check=THESIS_DENSE, callback=history.append)
+    return design, history

@@ -65,7 +65,7 @@ def test_thesis_mq_reaches_the_dc_bound_and_closed_loop_is_verified(thesis_mq):
     res = hinfsyn(thesis_mq, 1, 1, rtol=1e-6)
     assert res.gamma_lower <= np.sqrt(0.4) * (1 + 1e-12) and res.gamma / res.gamma_lower - 1 <= 1e-6
     assert res.gamma == pytest.approx(np.sqrt(0.4), rel=1e-6)
-    assert res.achieved_norm <= res.gamma
+    assert res.achieved_norm <= res.gamma * (1 + res.rtol / 10)
     assert res.stability_margin > 0
     assert np.all(np.linalg.eigvals(res.closed_loop.A).real < 0)
     # The closed loop stored is F_l(P, K): compare with the LFT evaluated pointwise.
