@@ -14,7 +14,7 @@ from .youla import generalized_plant, m1_interconnection, youla_controller, youl
 from .stability import check_stabilizing, closed_loop_poles
 from .performance import RobustPerformance, robust_performance
 from .reduce import ReductionResult, balanced_reduction, balred, hankel_singular_values
-from .dksyn import DKIteration, MusynResult, dksyn, musyn
+from .dksyn import DKIteration, MusynResult, musyn
 from .rilc import ReducedController, RilcDesign, design_rilc
 
 __all__ = [
@@ -68,7 +68,6 @@ __all__ = [
     "DKIteration",
     "MusynResult",
     "musyn",
-    "dksyn",
     "ReducedController",
     "RilcDesign",
     "design_rilc",

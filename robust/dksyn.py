@@ -45,7 +45,7 @@ from .hinf import hinf_synthesis
 from .lft import lft_lower
 from .mussv import mussv
 
-__all__ = ["DKIteration", "MusynResult", "musyn", "dksyn"]
+__all__ = ["DKIteration", "MusynResult", "musyn"]
 
 _log = get_logger("dksyn")
 _CHECK_REFINE, _CHECK_MIN = 4, 500   # default check grid: 4x the design grid, >= 500 points
@@ -256,8 +256,6 @@ def musyn(
     loop = _Loop(P, nmeas, ncon, structure, omega, options, callback)
     return loop.run(omega_check)
 
-
-dksyn = musyn
 
 
 def _check_problem(P, nmeas, ncon, blocks, omega, omega_check):

@@ -8,7 +8,7 @@ import robust.dksyn as dksyn_module
 from ilcbase.errors import ConfigError, DesignError, ModelError
 from ilcbase.lti import freqresp
 from robust import lft_lower, mussv
-from robust.dksyn import DKIteration, MusynResult, dksyn, musyn
+from robust.dksyn import DKIteration, MusynResult, musyn
 
 BLOCKS = [[1, 1], [1, 1], [2, 2]]   # diag(delta_1, delta_2) input uncertainty, 2x2 performance
 OMEGA = np.logspace(-3, 3, 61)      # the book's grid
@@ -70,7 +70,7 @@ def test_stops_at_the_target_and_when_stalled(thesis_mq):
     assert reached.stop_reason == "target" and reached.mu_peak < 0.59 and reached.target_met
     assert len(reached.history) == 2
     # A stall tolerance of 50 % counts the second iteration's gain (0.60 -> 0.58) as no gain.
-    stalled = dksyn(thesis_mq, 1, 1, [[1, 1], [1, 1]], omega, stall_rtol=0.5, patience=1)
+    stalled = musyn(thesis_mq, 1, 1, [[1, 1], [1, 1]], omega, stall_rtol=0.5, patience=1)
     assert stalled.stop_reason == "stalled" and len(stalled.history) == 2
     assert stalled.best_iteration == 2
 
