@@ -19,10 +19,11 @@ from ilcbase.progress import set_quiet
 __all__ = ["main", "COMMANDS"]
 
 # Order is the order of the pipeline; it is also the order of `ilc --help`.
-COMMANDS: tuple[str, ...] = ("identify", "reduce", "analyze", "simulate", "adaptive", "config")
+COMMANDS: tuple[str, ...] = ("identify", "reduce", "analyze", "design", "export", "simulate", "adaptive", "config")
 
 EXIT_OK = 0
 EXIT_ERROR = 2
+EXIT_RP_NOT_ACHIEVED = 3   # ilc design --require-rp: the robust performance condition (5.1) fails
 EXIT_INTERRUPTED = 130
 
 

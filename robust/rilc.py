@@ -257,7 +257,8 @@ def _check_systems(Gn, W1, W2, filter):
     W1, W2 = check_weight(W1, "W1"), check_weight(W2, "W2")
     F = None if filter is None else check_weight(filter, "filter")
     for name, sys in (("W1", W1), ("W2", W2), ("filter", F)):
-        if sys is not None and not is_continuous(sys):
+        # a static gain (no poles) fits any time base
+        if sys is not None and poles(sys).size and not is_continuous(sys):
             raise ModelError(f"'{name}': expected a continuous-time system like 'Gn', got dt={sys.dt}")
     return Gn, W1, W2, F
 

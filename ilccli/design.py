@@ -1,0 +1,160 @@
+"""``ilc design``: the robust ILC controller by mu-synthesis (thesis ch. 5).
+
+Reads the nominal model Gn (a "nominal" artifact from ``ilc reduce``, a plant artifact or a
+model file), the weights as specs (W1: preset ``thesis``/``unity``/``high`` or TF text; W2:
+``tau=..,r0=..,rinf=..`` or TF text; or model files), runs ``robust.design_rilc`` with one
+status line per D-K iteration, and writes the "controller" artifact: the controller to use
+under ``system`` (the BSPA-reduced one when it qualifies), ``full``, ``plant``, ``w1``,
+``w2``, ``filter``, the peaks, ``rp_achieved`` and the D-K ``history``; the curves go to the
+``.npz`` sidecar (``omega``, ``rp``, ``rp_full``: |W1 S| + |W2 T| of the controller used
+and of the full one; ``omega_design``, ``mu_design``: the D-K design grid and its mu).
+
+When robust performance (5.1) is not achieved the artifact is still written, the summary
+says "robust performance NOT achieved", and ``--require-rp`` makes the exit code 3.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import control
+import numpy as np
+
+from ilcbase.artifacts import read_system, write_artifact
+from ilcbase.errors import ConfigError
+from ilcbase.progress import status
+from robust import design_rilc, parse_weight
+
+from .main import EXIT_RP_NOT_ACHIEVED
+
+__all__ = ["register", "run"]
+
+_PLANT_KINDS = ("nominal", "plant", "model")
+_WEIGHT_KINDS = ("model", "weight")
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "design", help="robust ILC controller by mu-synthesis (D-K iteration) and BSPA reduction (ch. 5)",
+        description="Youla parameterization (5.3) with the generalized plant M_Q (5.8), Q by D-K iteration "
+        "(H-infinity K-steps, mu D-steps, D-fits), C by (5.3), then BSPA reduction of C to the lowest order "
+        "whose robust performance peak stays within --reduce-rtol of the full controller's.")
+    parser.add_argument("plant", metavar="NOMINAL.json", help="nominal model Gn (nominal or plant artifact, model file)")
+    parser.add_argument("--w1", default="thesis", metavar="SPEC",
+                        help="ILC filter W1: preset (thesis, unity, high) or TF text, e.g. '1/(0.09s+1)' (default thesis)")
+    parser.add_argument("--w2", default="tau=0.01,r0=0.5,rinf=2", metavar="SPEC",
+                        help="uncertainty weight (5.10): 'tau=..,r0=..,rinf=..' or TF text (default the thesis's)")
+    parser.add_argument("--filter", metavar="SPEC", help="filter in the loop, designed for: a cut-off in rad/s "
+                        "(10 means 10/(s+10)), TF text or a model file")
+    parser.add_argument("--omega", metavar="LOW:HIGH:N", help="D-K design grid, log-spaced (default: 40 points "
+                        "per decade around the plant's and weights' dynamics)")
+    parser.add_argument("--check", metavar="LOW:HIGH:N", default="1e-3:1e5:3000",
+                        help="dense grid of the reported peaks (default 1e-3:1e5:3000)")
+    parser.add_argument("--max-iterations", type=int, default=12, help="cap on D-K iterations (default 12)")
+    parser.add_argument("--max-order", type=int, default=6, help="highest order of the reduction (default 6)")
+    parser.add_argument("--reduce-rtol", type=float, default=0.02,
+                        help="accepted increase of the peak by the reduction (default 0.02 = 2 %%)")
+    parser.add_argument("--require-rp", action="store_true",
+                        help=f"exit with code {EXIT_RP_NOT_ACHIEVED} when robust performance (5.1) is not achieved")
+    parser.add_argument("-o", "--output", type=Path, default=Path("out/controller.json"),
+                        help="controller artifact to write (default out/controller.json)")
+    parser.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    inputs = {"plant": args.plant}
+    Gn = _read(args.plant, "NOMINAL.json", _PLANT_KINDS)
+    W1, W2 = _weight(args.w1, "--w1", inputs), _weight(args.w2, "--w2", inputs)
+    F = _filter(args.filter, inputs) if args.filter else None
+    design = design_rilc(Gn, W1, W2, filter=F, omega=_grid(args.omega, "--omega") if args.omega else None,
+                         omega_check=_grid(args.check, "--check"), max_iterations=args.max_iterations,
+                         max_reduced_order=args.max_order, reduce_rtol=args.reduce_rtol, callback=_progress)
+    payload, arrays = _artifact(design)
+    config = {k: getattr(args, k) for k in ("w1", "w2", "filter", "omega", "check", "max_iterations",
+                                            "max_order", "reduce_rtol")}
+    written = write_artifact(args.output, "controller", payload, arrays=arrays, inputs=inputs, config=config)
+    _summary(design, written)
+    if args.require_rp and not design.rp_achieved:
+        return EXIT_RP_NOT_ACHIEVED
+    return 0
+
+
+def _progress(it) -> None:
+    status(f"D-K iteration {it.index}: gamma {it.gamma:.6g}, mu peak {it.mu_peak:.6g} at "
+           f"{it.mu_peak_frequency:.4g} rad/s, D orders {list(it.d_orders)}, K order {it.controller_order} "
+           f"({it.seconds:.2f} s)")
+
+
+def _artifact(design):
+    synthesis = design.synthesis
+    payload = {
+        "system": design.controller, "full": design.full, "Q": design.Q, "plant": design.plant,
+        "w1": design.W1, "w2": design.W2, "filter": design.filter,
+        "mu_peak": design.mu_peak, "mu_peak_frequency": design.performance.peak_frequency,
+        "mu_peak_full": design.mu_peak_full, "rp_achieved": design.rp_achieved,
+        "violations": design.performance.violations,
+        "order": design.controller.nstates, "full_order": design.full.nstates,
+        "reduced_order": design.reduced_order, "reductions": [r.to_dict() for r in design.reductions],
+        "reduce_rtol": design.reduce_rtol, "noise_weight": design.noise_weight,
+        "history": [it.to_dict() for it in synthesis.history], "best_iteration": synthesis.best_iteration,
+        "stop_reason": synthesis.stop_reason, "scaled_norm": synthesis.scaled_norm,
+        "tf": control.tf(design.controller),
+    }
+    arrays = {"omega": design.performance.omega, "rp": design.performance.direct,
+              "rp_full": design.performance_full.direct, "omega_design": synthesis.omega,
+              "mu_design": synthesis.mu_upper}
+    return payload, arrays
+
+
+def _summary(design, path: Path) -> None:
+    full = design.performance_full
+    print(f"D-K iteration: {len(design.synthesis.history)} iterations ({design.synthesis.stop_reason}), "
+          f"best {design.synthesis.best_iteration}")
+    print(f"full controller, order {design.full.nstates}: mu peak {design.mu_peak_full:.5g} at "
+          f"{full.peak_frequency:.4g} rad/s")
+    if design.reduced_order is not None:
+        print(f"reduced by BSPA to order {design.reduced_order}: mu peak {design.mu_peak:.5g} at "
+              f"{design.performance.peak_frequency:.4g} rad/s (within {100 * design.reduce_rtol:g} %)")
+    else:
+        print(f"no BSPA reduction up to order {len(design.reductions)} stays within "
+              f"{100 * design.reduce_rtol:g} %: the full controller is used")
+    if design.rp_achieved:
+        print(f"robust performance achieved: mu = {design.mu_peak:.6g} < 1")
+    else:
+        print(f"robust performance NOT achieved: mu = {design.mu_peak:.6g} > 1")
+    status(f"wrote {path}")
+
+
+def _read(path: str, option: str, kinds):
+    if not Path(path).is_file():
+        raise ConfigError(f"{option} '{path}': file not found")
+    return read_system(path, kinds)
+
+
+def _weight(spec: str, option: str, inputs):
+    if spec.endswith(".json"):
+        inputs[option.lstrip("-")] = spec
+        return _read(spec, option, _WEIGHT_KINDS)
+    return parse_weight(spec, name=option)
+
+
+def _filter(spec: str, inputs):
+    try:
+        cutoff = float(spec)
+    except ValueError:
+        return _weight(spec, "--filter", inputs)
+    if not np.isfinite(cutoff) or cutoff <= 0:
+        raise ConfigError(f"--filter {spec!r}: a cut-off frequency must be positive (rad/s)")
+    return control.tf([cutoff], [1.0, cutoff])
+
+
+def _grid(text: str, option: str) -> np.ndarray:
+    parts = text.split(":")
+    try:
+        low, high, count = float(parts[0]), float(parts[1]), int(parts[2])
+    except (IndexError, ValueError):
+        raise ConfigError(f"{option} {text!r}: expected LOW:HIGH:N, e.g. 1e-3:1e5:3000") from None
+    if len(parts) != 3 or not 0 < low < high or count < 8 or not np.isfinite(high):
+        raise ConfigError(f"{option} {text!r}: expected 0 < LOW < HIGH and N >= 8, e.g. 1e-3:1e5:3000")
+    return np.logspace(np.log10(low), np.log10(high), count)
