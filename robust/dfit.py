@@ -9,10 +9,13 @@ on the log magnitude alone: a weighted nonlinear least-squares problem over
              * [(s + a) / (s + b)]          (one first-order factor when the order is odd),
 
 with every ``w, z, v, x, a, b > 0``, so the fit is stable, minimum phase and biproper by
-construction (a quadratic with positive coefficients is Hurwitz). Orders are built up one at
-a time: order n starts from the order n - 1 fit with one pole-zero pair added where the
-residual is worst, one candidate being the cancelling pair that reproduces the order n - 1
-fit, so the least-squares cost never grows with the order (greedy continuation).
+construction (a quadratic with positive coefficients is Hurwitz), solved by Levenberg-Marquardt
+on box-free coordinates. Each order refines several starts and keeps the best: the previous
+order's fit with one pole-zero pair added where the residual is worst (greedy continuation;
+one candidate is the cancelling pair that reproduces the previous fit, so the cost never grows
+with the order), a vector fit (Gustavsen & Semlyen 1999) of the minimum-phase response whose
+phase follows from the magnitude by Bode's gain-phase relation, and optionally a warm start
+from the fits of earlier data (the previous D-K iteration).
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ import pytest
 
 from ilcbase.errors import ConfigError, DataError
 from ilcbase.lti import freqresp, is_stable
-from robust.dfit import MagnitudeFit, fit_magnitude, fitmagfrd
+from robust.dfit import MagnitudeFit, fit_magnitude, fitmagfrd, iter_magnitude_fits
 
 OMEGA = np.logspace(-3, 5, 300)
 
@@ -89,3 +89,16 @@ def test_bad_data_is_rejected_with_the_offending_entry():
         fit_magnitude(OMEGA[:4], mag[:4], 2)
     with pytest.raises(ConfigError, match="'order': expected a nonnegative integer or 'auto', got 'high'"):
         fit_magnitude(OMEGA, mag, "high")
+
+
+def test_warm_starts_keep_fits_of_similar_data_close():
+    data = _mag([-0.3, -12 + 30j, -12 - 30j], [-3, -1e3, -2e3], 5.0)
+    first = list(iter_magnitude_fits(OMEGA, data, 3))
+    same = list(iter_magnitude_fits(OMEGA, data, 3, initial=first))
+    np.testing.assert_allclose(np.sort_complex(same[3].poles), np.sort_complex(first[3].poles), rtol=1e-6)
+    moved = data * np.exp(0.01 * np.sin(np.log(OMEGA)))      # a 1 % smooth change of the data
+    again = list(iter_magnitude_fits(OMEGA, moved, 3, initial=first))
+    assert [f.order for f in again] == [0, 1, 2, 3]
+    # the order-3 fit follows the data, and its poles move by about as much as the data did
+    assert again[3].max_log_error < 0.02
+    np.testing.assert_allclose(np.sort(np.abs(again[3].poles)), np.sort(np.abs(first[3].poles)), rtol=0.2)
