@@ -37,18 +37,30 @@ class SetpointFollowing:
         Simulated position (deg).
     record : str
         Name of the validation record.
+    y : ndarray
+        Measured position of the record (deg), kept so the comparison of figs. 4.4/4.5 can be
+        drawn from the result alone.
+    r : ndarray
+        Set-point of the record (deg).
+    dt : float
+        Sample time of the record (s).
     """
 
     fit: float
     yhat: np.ndarray
     record: str
+    y: np.ndarray
+    r: np.ndarray
+    dt: float
 
     def to_dict(self) -> dict[str, Any]:
-        return {"fit": self.fit, "yhat": self.yhat.tolist(), "record": self.record}
+        return {"fit": self.fit, "yhat": self.yhat.tolist(), "record": self.record, "y": self.y.tolist(),
+                "r": self.r.tolist(), "dt": self.dt}
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "SetpointFollowing":
-        return cls(data["fit"], np.asarray(data["yhat"], float), data["record"])
+        return cls(data["fit"], np.asarray(data["yhat"], float), data["record"], np.asarray(data["y"], float),
+                   np.asarray(data["r"], float), float(data["dt"]))
 
 
 def setpoint_following(G, controller, record: Record) -> SetpointFollowing:
@@ -78,4 +90,5 @@ def setpoint_following(G, controller, record: Record) -> SetpointFollowing:
     Cd = controller.discrete(dt) if isinstance(controller, PDController) else digital_controller(controller, dt)
     loop = control.feedback(Gd * control.ss(Cd), 1)
     yhat = simulate(loop, record.r)
-    return SetpointFollowing(fit_percent(record.y, yhat), yhat, record.name)
+    return SetpointFollowing(fit_percent(record.y, yhat), yhat, record.name, np.asarray(record.y, float),
+                             np.asarray(record.r, float), float(dt))

@@ -35,6 +35,13 @@ def test_noise_limits_the_fit_of_the_true_plant(setpoint):
     np.testing.assert_allclose(result.yhat, clean.y, atol=1e-9)
     expected = 100 * (1 - np.linalg.norm(noisy.y - clean.y) / np.linalg.norm(noisy.y - noisy.y.mean()))
     assert result.fit == pytest.approx(expected, rel=1e-9) and 99 < result.fit < 100
+    # the measured record travels with the result, so figs. 4.4/4.5 need nothing else
+    np.testing.assert_array_equal(result.y, noisy.y)
+    np.testing.assert_array_equal(result.r, noisy.r)
+    assert result.dt == noisy.dt
+    back = type(result).from_dict(result.to_dict())
+    np.testing.assert_array_equal(back.y, result.y)
+    np.testing.assert_array_equal(back.yhat, result.yhat)
 
 
 def test_discrete_plant_and_controller_system(setpoint):
