@@ -35,7 +35,9 @@ def progress(iterable: Iterable[_T] | None = None, *, total: int | None = None, 
 
 
 def status(line: str) -> None:
-    """One progress line on stderr (e.g. one per D-K iteration), unless quiet."""
+    """One progress line on stderr (e.g. one per D-K iteration), unless quiet; also logged at INFO
+    (logger "ilc.status"), so a run's log file holds the lines the console showed."""
+    logging.getLogger("ilc.status").info(line)
     if not _state["quiet"]:
         print(line, file=sys.stderr, flush=True)
 

@@ -19,7 +19,7 @@ from ilcbase.progress import set_quiet
 __all__ = ["main", "COMMANDS"]
 
 # Order is the order of the pipeline; it is also the order of `ilc --help`.
-COMMANDS: tuple[str, ...] = ("identify", "reduce", "analyze", "design", "export", "simulate", "adaptive", "config")
+COMMANDS: tuple[str, ...] = ("identify", "reduce", "analyze", "design", "export", "simulate", "adaptive", "report", "run", "config")
 
 EXIT_OK = 0
 EXIT_ERROR = 2
@@ -45,10 +45,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     set_quiet(args.quiet)
-    logging.basicConfig(
-        level=logging.DEBUG if args.verbose else logging.WARNING,
-        format="%(levelname)s %(name)s: %(message)s",
-    )
+    console = logging.StreamHandler(sys.stderr)
+    # the handler's own level keeps INFO records meant for log files (ilc run) off the console
+    console.setLevel(logging.DEBUG if args.verbose else logging.WARNING)
+    console.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+    logging.getLogger().handlers[:] = [console]
+    logging.getLogger().setLevel(logging.DEBUG if args.verbose else logging.WARNING)
     try:
         return int(args.handler(args) or EXIT_OK)
     except ToolkitError as exc:

@@ -130,16 +130,28 @@ def _paragraph(flow: _Flow, text: str):
 
 
 def _table(flow: _Flow, table: Table):
-    cells = [table.header] + list(table.rows)
-    widths = [max(len(str(row[i])) for row in cells) for i in range(len(table.header))]
-    chars = sum(widths) + 3 * len(widths)
-    size = min(9.0, 9.0 * 100 / max(chars, 1))
+    """A monospaced grid; columns wider than the page allows are wrapped, never shrunk to illegibility."""
+    size = 7.5
+    widths = _column_widths(table, max_chars=int(_WIDTH * 72 / (0.6 * size)))
     for line in textwrap.wrap(table.caption, 100):
         flow.text(line, size=10, weight="bold")
-    for index, row in enumerate(cells):
-        text = " | ".join(str(c).rjust(w) if i else str(c).ljust(w) for i, (c, w) in enumerate(zip(row, widths)))
-        flow.text(text, size=size, family="monospace", weight="bold" if index == 0 else "normal")
+    for index, row in enumerate((table.header,) + tuple(table.rows)):
+        cells = [textwrap.wrap(str(c), w) or [""] for c, w in zip(row, widths)]
+        for k in range(max(len(c) for c in cells)):
+            parts = [(c[k] if k < len(c) else "") for c in cells]
+            text = " | ".join(p.ljust(w) for p, w in zip(parts, widths))
+            flow.text(text, size=size, family="monospace", weight="bold" if index == 0 else "normal")
     flow.y -= 0.12
+
+
+def _column_widths(table: Table, max_chars: int) -> list[int]:
+    """Natural column widths, the widest capped until the row fits ``max_chars``."""
+    widths = [max(len(str(row[i])) for row in (table.header,) + tuple(table.rows)) for i in range(len(table.header))]
+    budget = max_chars - 3 * (len(widths) - 1)
+    while sum(widths) > budget and max(widths) > 8:
+        widest = widths.index(max(widths))
+        widths[widest] -= 1
+    return widths
 
 
 def _figure(flow: _Flow, block: Figure, caption: str):
