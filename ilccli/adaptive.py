@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ilcbase.artifacts import write_artifact
 from ilcbase.errors import ConfigError
@@ -32,20 +33,24 @@ def register(subparsers) -> None:
     parser.add_argument("--elbow", choices=ELBOWS, default="up", help="inverse-kinematics branch (default up)")
     parser.add_argument("--voltage-limit", type=float, help="clip commands to +- this many volts (DAC: 10)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the measurement noise (default 0)")
-    parser.add_argument("-o", "--out", default="out/adaptive.json", help="artifact to write (default out/adaptive.json)")
+    parser.add_argument("-o", "--output", type=Path, default=Path("out/adaptive.json"), help="artifact to write (default out/adaptive.json)")
     parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
     model = ActuatedArm()
-    reference = joint_reference(circle(period=args.period, dt=args.dt), model.arm.a1, model.arm.a2, elbow=args.elbow)
+    path_xy = circle(period=args.period, dt=args.dt)
+    reference = joint_reference(path_xy, model.arm.a1, model.arm.a2, elbow=args.elbow)
     result = adaptive_ilc(args.iterations, model=model, reference=reference, dt=args.dt, substeps=args.substeps,
                           velocity=args.velocity, cutoffs=_cutoffs(args.cutoffs), sat=args.sat, noise=args.noise,
                           quantization=args.quantization, seed=args.seed, elbow=args.elbow,
                           voltage_limit=args.voltage_limit)
     payload, arrays = split_arrays(result.to_dict(), "adaptive")
     config = {k: v for k, v in vars(args).items() if k != "handler"}
-    path = write_artifact(args.out, "adaptive", {"adaptive": payload}, arrays=arrays, config=config)
+    # the Cartesian reference rides along so fig. 6.7 can be drawn from the artifact alone
+    document = {"adaptive": payload, "reference_path": {"$array": "reference_path"}}
+    path = write_artifact(args.output, "adaptive", document, arrays={**arrays, "reference_path": path_xy.position},
+                          config=config)
     status(f"wrote {path}")
     ratio = result.rms[-1] / result.rms[0]
     print(f"trials: {result.rms.shape[0]}; RMS error link 1 {result.rms[0, 0]:.4g} -> {result.rms[-1, 0]:.4g} deg "

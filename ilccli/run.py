@@ -152,7 +152,7 @@ def _report_stage(runs) -> Stage:
 
         case_dir = context.directory.parent
         files = build_report(case_dir)
-        return {"html": files.html, "pdf": files.pdf}
+        return {"html": files.html, "pdf": files.pdf, "index": files.index}
 
     return Stage("report", action, config={"stages": {r.name: r.key for r in runs}})
 

@@ -46,7 +46,7 @@ def register(subparsers) -> None:
     parser.add_argument("--hold", choices=HOLDS, default="zoh", help="hold of V and W1 (default zoh, the DAC)")
     parser.add_argument("--monte-carlo", type=int, metavar="N", help="also run N random admissible Delta")
     parser.add_argument("--seed", type=int, default=0, help="seed of the Monte Carlo draws (default 0)")
-    parser.add_argument("-o", "--out", default="out/trials.json", help="artifact to write (default out/trials.json)")
+    parser.add_argument("-o", "--output", type=Path, default=Path("out/trials.json"), help="artifact to write (default out/trials.json)")
     parser.set_defaults(handler=run)
 
 
@@ -64,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
                          samples=args.monte_carlo, seed=args.seed, filter=systems["filter"], hold=args.hold)
         mc_payload, mc_arrays = split_arrays(mc.to_dict(), "monte_carlo")
         document["monte_carlo"], arrays = mc_payload, {**arrays, **mc_arrays}
-    path = write_artifact(args.out, "trials", document, arrays=arrays, inputs=inputs, config=_config(args))
+    path = write_artifact(args.output, "trials", document, arrays=arrays, inputs=inputs, config=_config(args))
     _summary(result, document.get("monte_carlo"), path)
     return 0
 

@@ -59,8 +59,8 @@ def adaptive_section(case: Case) -> Section:
                              key=f"fig-adaptive-joint{j + 1}"))
     ee = resolve(main, a["end_effector"])
     paths = {}
-    if "xy" in reference:
-        xy = resolve(main, reference["xy"])
+    if "reference_path" in main.payload:
+        xy = resolve(main, main.payload["reference_path"])
         paths["reference circle"] = (xy[:, 0], xy[:, 1])
     paths.update({"trial 1": (ee[0, :, 0], ee[0, :, 1]), f"trial {ee.shape[0]}": (ee[-1, :, 0], ee[-1, :, 1])})
     blocks.append(Figure("End-effector positions (cf. thesis fig. 6.7)", path_figure(paths), key="fig-adaptive-path"))

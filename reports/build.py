@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from ilcbase.artifacts import write_artifact
 from ilcbase.errors import ArtifactError
 
 from .adaptive import adaptive_section
@@ -23,11 +24,13 @@ __all__ = ["ReportFiles", "build_document", "build_report"]
 
 @dataclass(frozen=True)
 class ReportFiles:
-    """The written report: HTML path, PDF path and the PDF's layout."""
+    """The written report: HTML path, PDF path, the PDF's layout, and ``index`` (report.json:
+    sections with their PDF pages, figure and table ids) for tools and tests."""
 
     html: Path
     pdf: Path
     layout: PdfLayout
+    index: Path
 
 
 def build_document(case_dir: str | Path) -> Document:
@@ -67,4 +70,9 @@ def build_report(case_dir: str | Path, html: str | Path | None = None, pdf: str 
     document = build_document(case_dir)
     html_path = write_html(document, html or case_dir / "report.html")
     layout = write_pdf(document, pdf or case_dir / "report.pdf")
-    return ReportFiles(html_path, layout.path, layout)
+    index = write_artifact(Path(html_path).with_name("report.json"), "report", {
+        "html": Path(html_path).name, "pdf": layout.path.name, "pages": layout.pages,
+        "sections": [{"title": s.title, "anchor": s.anchor, "pages": list(layout.section_pages[s.anchor]),
+                      "figures": [f.key for f in s.figures], "tables": [t.key for t in s.tables]}
+                     for s in document.sections]})
+    return ReportFiles(html_path, layout.path, layout, index)

@@ -60,15 +60,22 @@ def learning_section(case: Case, group: str) -> Section:
 
 
 def _trajectory_figure(name, artifact) -> Figure:
+    """y_d and the output of trials 1, 2, the best and the last; a last trial that left the
+    reference's scale is named in the caption instead of flattening the others."""
     t = artifact.payload["trials"]
     reference = resolve(artifact, t["reference"])
     errors = resolve(artifact, t["errors"])
     time = np.arange(reference.size) * t["dt"]
-    shown = sorted({0, 1, errors.shape[0] - 1})
+    last, best = errors.shape[0] - 1, int(np.argmin(t["rms"]))
+    scale = np.max(np.abs(reference))
+    shown = sorted({0, min(1, last), best} | ({last} if np.max(np.abs(errors[last])) <= scale else set()))
     series = {"y_d": reference}
-    series.update({f"y, trial {k + 1}": reference - errors[k] for k in shown})
-    return Figure(f"Output trajectories, {TRIAL_VARIANTS[name]} (cf. thesis fig. {_THESIS_FIGURES[name][2]})",
-                  time_figure(time, series, ylabel="position (deg)"), key=f"fig-trajectory-{name}")
+    series.update({f"y, trial {k + 1}" + (" (lowest RMS)" if k == best else ""): reference - errors[k] for k in shown})
+    caption = f"Output trajectories, {TRIAL_VARIANTS[name]} (cf. thesis fig. {_THESIS_FIGURES[name][2]})"
+    if last not in shown:
+        caption += (f"; trial {last + 1} is not drawn: its error reaches {np.max(np.abs(errors[last])):.3g} deg "
+                    f"(RMS {t['rms'][-1]:.3g}), see the contraction figure")
+    return Figure(caption, time_figure(time, series, ylabel="position (deg)"), key=f"fig-trajectory-{name}")
 
 
 def _contraction_figure(runs) -> Figure:

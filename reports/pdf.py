@@ -2,7 +2,7 @@
 
 A4 pages laid out top to bottom: a title page with the contents and page numbers, then each
 section starting on a new page, with its paragraphs, tables (monospaced grid) and figures
-(embedded as 200 dpi images, so every page has the same size). Only matplotlib is needed.
+(embedded as 150 dpi images, so every page has the same size). Only matplotlib is needed.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ _PAGE = (8.27, 11.69)  # A4, inches
 _MARGIN = 0.75
 _WIDTH = _PAGE[0] - 2 * _MARGIN
 _LINE = 0.19  # inches per 10 pt text line
-_DPI = 200
+_DPI = 150
 
 
 @dataclass(frozen=True)
@@ -156,7 +156,7 @@ def _column_widths(table: Table, max_chars: int) -> list[int]:
 
 def _figure(flow: _Flow, block: Figure, caption: str):
     buffer = io.BytesIO()
-    block.figure.savefig(buffer, format="png", dpi=_DPI, bbox_inches="tight")
+    block.figure.savefig(buffer, format="png", dpi=_DPI)
     png = buffer.getvalue()
     height_px, width_px = matplotlib.image.imread(io.BytesIO(png), format="png").shape[:2]
     width = min(_WIDTH, width_px / _DPI)

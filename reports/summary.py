@@ -82,8 +82,10 @@ def _learning_rows(case: Case) -> list[tuple[str, str, str, str]]:
             continue
         t = artifact.payload["trials"]
         limit = "" if t.get("limit_rms") is None else f", limit (5.2) {t['limit_rms']:.4g}"
+        best = int(np.argmin(t["rms"]))
+        lowest = "" if best == len(t["rms"]) - 1 else f" (lowest {t['rms'][best]:.4g} at trial {best + 1})"
         rows.append((f"robust ILC, {TRIAL_VARIANTS[name]}: RMS error", "sec. 5.5", claim,
-                     f"{t['rms'][0]:.4g} -> {t['rms'][-1]:.4g} after {len(t['rms'])} trials{limit}"))
+                     f"{t['rms'][0]:.4g} -> {t['rms'][-1]:.4g} after {len(t['rms'])} trials{lowest}{limit}"))
     for name in ("sgn", "filtered"):
         artifact = case.adaptive(name)
         if artifact is not None:

@@ -13,7 +13,12 @@ def test_adaptive_writes_trajectories_norms_theta_and_torques(tmp_path, capsys):
     assert result.joints.shape == result.end_effector.shape == result.torques.shape == (3, n, 2)
     assert result.rms.shape == (3, 2) and result.theta.shape == (3, n, 2)
     assert result.config["sat"] == 0.05
-    assert read_artifact(out).provenance["config"]["iterations"] == 3
+    artifact = read_artifact(out)
+    assert artifact.provenance["config"]["iterations"] == 3
+    # the Cartesian reference travels with the trajectories: the circle of sec. 6.2
+    xy = artifact.array(artifact.payload["reference_path"]["$array"])
+    assert xy.shape == (n, 2)
+    np.testing.assert_allclose(np.hypot(xy[:, 0] - 0.5, xy[:, 1]), 0.3, rtol=1e-12)
     assert np.all(result.rms[-1] < result.rms[0])
     assert "composite energy" in capsys.readouterr().out
 
