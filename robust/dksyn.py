@@ -49,6 +49,9 @@ __all__ = ["DKIteration", "MusynResult", "musyn"]
 
 _log = get_logger("dksyn")
 _CHECK_REFINE, _CHECK_MIN = 4, 500   # default check grid: 4x the design grid, >= 500 points
+# K-step bracket around the fitted bound (the K-step rarely gains more than 10 %; hinfsyn
+# widens a bracket that misses)
+_BRACKET = (0.9, 1.02)
 _CURVATURE_STEP = 0.05   # step in ln d for the curvature of the scaled bound
 _WEIGHT_FLOOR = 1e-6
 
@@ -72,14 +75,14 @@ class DKIteration:
     candidates : int
         Scaling candidates (fit orders) offered to this K-step; the lowest gamma won.
     fit_peak : float or None
-        Peak over the grid of sigma_max(D_fit N D_fit^-1) with the scalings fitted after this
-        iteration's D-step (the first candidate of the next K-step), to compare with
-        ``pointwise_peak`` (None when the loop stopped).
+        Peak over the grid of sigma_max(D_fit N D_fit^-1) with the scalings this K-step used
+        and the previous iteration's N: the bound the K-step started from (None for D = I).
     pointwise_peak : float or None
-        Peak of the pointwise bound with the scalings the fit sees (``mu_peak`` unless
-        repeated-scalar blocks were diagonalized).
+        Peak of the previous iteration's pointwise bound with the scalings the fit saw (its
+        ``mu_peak`` unless repeated-scalar blocks were diagonalized), to compare with
+        ``fit_peak``: how much the fit raised the bound.
     fit_errors : tuple of float
-        Max log-magnitude error of each fitted scaling (empty when the loop stopped).
+        Max log-magnitude error of each fitted scaling this K-step used (empty for D = I).
     controller_order : int
     seconds : float
         Wall time of the iteration.
@@ -211,7 +214,7 @@ def musyn(
     dfit_order: int | str = "auto",
     max_dfit_order: int = 6,
     dfit_rtol: float = 1e-2,
-    hinf_rtol: float = 1e-4,
+    hinf_rtol: float = 1e-5,
     callback=None,
 ) -> MusynResult:
     """Mu-synthesis of an output-feedback controller by D-K iteration.
@@ -238,8 +241,10 @@ def musyn(
     stall_rtol, patience : float, int
         Stop when ``patience`` iterations in a row fail to lower the best peak by ``stall_rtol``.
     dfit_order : int or "auto"
-        Order of every fitted scaling, or "auto": the lowest order up to ``max_dfit_order``
-        whose scaled bound peak is within ``dfit_rtol`` of the pointwise peak.
+        Order of every fitted scaling, or "auto": fits of every order up to
+        ``max_dfit_order`` are offered to the K-step and the one reaching the lowest gamma is
+        kept; the first tried is the lowest order whose scaled bound follows the pointwise
+        bound at every grid frequency to within ``dfit_rtol`` of the peak.
     hinf_rtol : float
         Bisection tolerance of each K-step.
     callback : callable, optional
@@ -255,7 +260,6 @@ def musyn(
                              dfit_rtol, hinf_rtol)
     loop = _Loop(P, nmeas, ncon, structure, omega, options, callback)
     return loop.run(omega_check)
-
 
 
 def _check_problem(P, nmeas, ncon, blocks, omega, omega_check):
@@ -337,10 +341,10 @@ class _Loop:
                 self.best = {"index": index, "hinf": hinf, "N": N, "mu": mu, "fits": chosen.fits}
             stall = 0 if improved else stall + 1
             reason = self._stop_reason(index, mu.peak, stall)
-            candidates = [] if reason else self._dstep(Nw, mu)
-            self._record(index, hinf, mu, chosen, tried, candidates, start)
+            self._record(index, hinf, mu, chosen, tried, start)
             if reason:
                 break
+            candidates = self._dstep(Nw, mu)
         return self._result(omega_check, reason)
 
     def _kstep(self, candidates):
@@ -357,11 +361,11 @@ class _Loop:
             tried += 1
             try:
                 if best_hinf is None:
-                    bracket = None if cand.peak is None else (0.5 * cand.peak, 1.02 * cand.peak)
+                    bracket = None if cand.peak is None else (_BRACKET[0] * cand.peak, _BRACKET[1] * cand.peak)
                     hinf = hinf_synthesis(Pd, self.nmeas, self.ncon, gamma_range=bracket, rtol=self.opt["hinf_rtol"])
                 else:
                     ceiling = best_hinf.gamma * (1 - self.opt["hinf_rtol"])
-                    hinf = hinf_synthesis(Pd, self.nmeas, self.ncon, gamma_range=(0.5 * ceiling, ceiling),
+                    hinf = hinf_synthesis(Pd, self.nmeas, self.ncon, gamma_range=(_BRACKET[0] * ceiling, ceiling),
                                           rtol=self.opt["hinf_rtol"], gamma_max=ceiling)
             except (DesignError, AssumptionError) as exc:
                 first_error = first_error or exc
@@ -404,15 +408,13 @@ class _Loop:
                      min(candidates, key=lambda c: c.curve_error))
         return [first] + [c for c in candidates if c is not first]
 
-    def _record(self, index, hinf, mu, chosen, tried, candidates, start):
-        first = candidates[0] if candidates else None
+    def _record(self, index, hinf, mu, chosen, tried, start):
         it = DKIteration(
             index=index, gamma=hinf.gamma, scaled_norm=hinf.achieved_norm, mu_peak=mu.peak,
             mu_peak_frequency=float(mu.peak_frequency),
             d_orders=tuple(f.order for f in chosen.fits) or (0,) * (len(self.units) - 1),
-            candidates=tried, fit_peak=None if first is None else first.peak,
-            pointwise_peak=None if first is None else first.pointwise,
-            fit_errors=() if first is None else tuple(f.max_log_error for f in first.fits),
+            candidates=tried, fit_peak=chosen.peak, pointwise_peak=chosen.pointwise,
+            fit_errors=tuple(f.max_log_error for f in chosen.fits),
             controller_order=hinf.controller.nstates, seconds=time.perf_counter() - start,
         )
         self.history.append(it)

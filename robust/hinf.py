@@ -350,20 +350,26 @@ class _Search:
 
 
 def _bisect(P, nmeas, ncon, low, high, rtol, gamma_max) -> HinfResult:
+    """Widen the bracket until it holds the optimum, then bisect it geometrically.
+
+    An end on the wrong side moves by the bracket's own ratio, squared on each further miss
+    (at most x4 per step), so a good guess costs few SB10AD calls and a poor one is corrected
+    quickly.
+    """
     search = _Search(P, nmeas, ncon, rtol)
+    step = _first_step(low, high, rtol)
     best = search.attempt(high)
     while best is None:
-        low, high = high, high * _GROWTH
+        low, high, step = high, high * step, min(step * step, _GROWTH)
         if high > gamma_max:
             raise DesignError(
                 f"no stabilizing controller achieves ||F_l(P, K)||_inf <= {gamma_max:.3g}; "
                 "check the weights (they must be stable) and the plant's scaling"
             )
         best = search.attempt(high)
-    low = _lower_end(search, low, high, rtol)
-    if low[1] is not None:
-        best, high = low[1], low[2]
-    low = low[0]
+    low, better, better_gamma = _lower_end(search, low, high, rtol, step)
+    if better is not None:
+        best, high = better, better_gamma
     while low > 0.0 and high / low - 1.0 > rtol:
         mid = math.sqrt(low * high)
         trial = search.attempt(mid)
@@ -375,7 +381,11 @@ def _bisect(P, nmeas, ncon, low, high, rtol, gamma_max) -> HinfResult:
     return HinfResult(K, N, float(high), float(low), rtol, norm, peak, margin, rcond, search.evaluations)
 
 
-def _lower_end(search, low, high, rtol):
+def _first_step(low, high, rtol) -> float:
+    return _GROWTH if low <= 0.0 else min(max(high / low, 1.0 + 10.0 * rtol), _GROWTH)
+
+
+def _lower_end(search, low, high, rtol, step):
     """Move the low end down until it is infeasible: (low, better result or None, its gamma)."""
     found, found_gamma = None, high
     if low > 0.0 and high / low - 1.0 <= rtol:
@@ -388,4 +398,4 @@ def _lower_end(search, low, high, rtol):
         found, found_gamma = trial, trial_gamma
         if trial_gamma < 1e-12 * high:
             return 0.0, found, found_gamma
-        trial_gamma /= _GROWTH
+        trial_gamma, step = trial_gamma / step, min(step * step, _GROWTH)

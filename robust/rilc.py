@@ -40,7 +40,10 @@ __all__ = ["ReducedController", "RilcDesign", "design_rilc"]
 _log = get_logger("rilc")
 _BLOCKS = [[1, 1], [1, 1]]          # Delta (from W2 T) and the performance block (W1 S)
 _NOISY_BLOCKS = [[1, 1], [2, 1]]    # the performance block also closes the sensor-noise input
-_NOISE_FRACTION = 1e-4              # auto noise weight, relative to the peak of |F Gn|
+# Auto sensor noise: added when |F Gn(j inf)| < 1e-6 x its peak (numerically strictly proper),
+# with weight 1e-4 x the peak (the thesis plants (4.10), (4.11) have |D| / peak = 7.5e-5 and
+# 1.6e-4 and need none).
+_STRICTLY_PROPER, _NOISE_FRACTION = 1e-6, 1e-4
 _DESIGN_PER_DECADE, _CHECK_PER_DECADE = 40, 400
 _DECADES_BELOW, _DECADES_ABOVE = 3.0, 2.0
 
@@ -200,8 +203,8 @@ def design_rilc(
         when F Gn is strictly proper (then D21 of M_Q is zero and H-infinity synthesis is
         singular, assumption A2); the performance block then also closes that input.
         "auto": 1e-4 x the peak of |F Gn| on the design grid when |F Gn(j inf)| is below
-        that (the thesis plant (4.11) has |D| / peak = 1.6e-4 and needs none), else none.
-        The reported peaks are those of (5.1) without the noise.
+        1e-6 x that peak, else none (the thesis plants need none). The reported peaks are
+        those of (5.1) without the noise.
     omega : array_like, optional
         Design grid of the D-K iteration; default 40 points per decade from 3 decades below
         the slowest to 2 decades above the fastest pole or zero of Gn, W1, W2 (and F).
@@ -282,10 +285,10 @@ def _grids(omega, omega_check, *systems):
 
 
 def _noise_weight(spec, MQ, loop_plant, omega) -> float:
-    level = _NOISE_FRACTION * float(np.max(np.abs(freqresp(loop_plant, omega)[:, 0, 0])))
+    peak = float(np.max(np.abs(freqresp(loop_plant, omega)[:, 0, 0])))
     if spec == "auto":
         feedthrough = abs(float(as_statespace(loop_plant, "Gn").D[0, 0]))
-        return 0.0 if feedthrough > level else level
+        return 0.0 if feedthrough >= _STRICTLY_PROPER * peak else _NOISE_FRACTION * peak
     if spec is None:
         return 0.0
     if isinstance(spec, bool) or not isinstance(spec, (int, float)) or not (np.isfinite(spec) and spec >= 0):

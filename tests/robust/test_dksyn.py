@@ -52,6 +52,13 @@ def test_result_carries_its_own_evidence(distillation_design, distillation):
     assert result.scaled_norm >= result.mu_peak_check * (1 - 1e-9)
     assert np.all(np.linalg.eigvals(result.closed_loop.A).real < 0)
     assert result.controller.nstates == best.controller_order
+    for it in result.history:
+        # mu <= sigma(D N D^-1) <= ||D N D^-1||_inf at every frequency, for the D this K-step used
+        assert it.mu_peak <= it.scaled_norm * (1 + 1e-9)
+    for it in result.history[1:]:
+        # the pointwise bound is the optimum over D at each frequency: a fitted D cannot beat it
+        assert it.fit_peak >= it.pointwise_peak * (1 - 1e-9) and len(it.fit_errors) == 2
+    assert result.history[0].fit_peak is None and result.history[0].fit_errors == ()
     assert len(result.scalings) == 2 and all(f.order == best.d_orders[0] for f in result.scalings)
 
 

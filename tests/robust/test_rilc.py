@@ -83,6 +83,7 @@ def test_link1_designs_and_reports_its_peak():
     design = design_rilc(Gn, W1, W2, omega_check=DENSE)
     assert LOWER_BOUND < design.mu_peak_full < 1.0 and design.rp_achieved
     check_stabilizing(design.controller, Gn)
+    assert design.noise_weight == 0.0    # (4.10): |D| / peak |Gn| = 7.5e-5, far from strictly proper
 
 
 def test_a_filter_in_the_loop_is_designed_for():
