@@ -246,7 +246,8 @@ def musyn(
         kept; the first tried is the lowest order whose scaled bound follows the pointwise
         bound at every grid frequency to within ``dfit_rtol`` of the peak.
     hinf_rtol : float
-        Bisection tolerance of each K-step.
+        Finest bisection tolerance of the K-steps: the first two bisect to it, later ones to
+        a hundredth of the last iteration's relative gain, within [hinf_rtol, 1e-3].
     callback : callable, optional
         Called with each :class:`DKIteration` as it completes (progress reports).
 
@@ -327,7 +328,7 @@ class _Loop:
         for index in progress(range(1, self.opt["max_iterations"] + 1), desc="D-K iteration", unit="iter"):
             start = time.perf_counter()
             try:
-                chosen, hinf, tried = self._kstep(candidates)
+                chosen, hinf, tried = self._kstep(candidates, self._kstep_rtol())
             except DesignError as exc:
                 if self.best is None:
                     raise
@@ -347,7 +348,16 @@ class _Loop:
             candidates = self._dstep(Nw, mu)
         return self._result(omega_check, reason)
 
-    def _kstep(self, candidates):
+    def _kstep_rtol(self) -> float:
+        """Bisection tolerance: a hundredth of the last iteration's relative gain (a K-step need
+        only resolve the changes the iteration still makes), within [hinf_rtol, 1e-3]."""
+        if len(self.history) < 2:
+            return self.opt["hinf_rtol"]
+        previous, last = self.history[-2].mu_peak, self.history[-1].mu_peak
+        gain = max(previous - last, 0.0) / previous
+        return min(max(0.01 * gain, self.opt["hinf_rtol"]), 1e-3)
+
+    def _kstep(self, candidates, rtol):
         """H-infinity synthesis for each candidate scaling; the lowest gamma wins.
 
         The first candidate is bisected fully; each further one is first tried just below
@@ -362,11 +372,11 @@ class _Loop:
             try:
                 if best_hinf is None:
                     bracket = None if cand.peak is None else (_BRACKET[0] * cand.peak, _BRACKET[1] * cand.peak)
-                    hinf = hinf_synthesis(Pd, self.nmeas, self.ncon, gamma_range=bracket, rtol=self.opt["hinf_rtol"])
+                    hinf = hinf_synthesis(Pd, self.nmeas, self.ncon, gamma_range=bracket, rtol=rtol)
                 else:
-                    ceiling = best_hinf.gamma * (1 - self.opt["hinf_rtol"])
+                    ceiling = best_hinf.gamma * (1 - rtol)
                     hinf = hinf_synthesis(Pd, self.nmeas, self.ncon, gamma_range=(_BRACKET[0] * ceiling, ceiling),
-                                          rtol=self.opt["hinf_rtol"], gamma_max=ceiling)
+                                          rtol=rtol, gamma_max=ceiling)
             except (DesignError, AssumptionError) as exc:
                 first_error = first_error or exc
                 continue

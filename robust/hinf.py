@@ -3,9 +3,10 @@
 The controller comes from SLICOT's SB10AD (Glover-Doyle formulas with loop shifting, via
 ``slycot.sb10ad``) called for one gamma at a time; the optimal gamma is bracketed and
 bisected here, so the tolerance is ours and stated, and no search starts from 1e100.
-Every gamma counts as achieved only after the closed loop ``F_l(P, K)`` has been rebuilt
-from ``P`` and ``K``, found stable, and its H-infinity norm (SLICOT AB13DD) found <= gamma
-(to a tenth of the bisection tolerance).
+A gamma counts as achieved only when the closed loop ``F_l(P, K)`` rebuilt from ``P`` and
+``K`` is stable; the controller returned must also have that loop's H-infinity norm (SLICOT
+AB13DD) within its gamma (to a tenth of the bisection tolerance), else the next higher
+achieved gamma is taken.
 
 References: Glover & Doyle (1988), "State-space formulae for all stabilizing controllers
 that satisfy an H-infinity norm bound"; Zhou, Doyle & Glover, *Robust and Optimal Control*
@@ -320,7 +321,8 @@ def _balanced(P) -> control.StateSpace:
 
 
 class _Search:
-    """SB10AD calls at single gammas, each verified on the rebuilt closed loop."""
+    """SB10AD calls at single gammas; the closed loop of each is rebuilt and checked stable,
+    and the norm of the one finally returned is checked against its gamma."""
 
     def __init__(self, P, nmeas, ncon, rtol):
         self.P, self.nmeas, self.ncon = P, nmeas, ncon
@@ -328,7 +330,7 @@ class _Search:
         self.evaluations = 0
 
     def attempt(self, gamma):
-        """(K, closed loop, norm, peak, margin, rcond) if gamma is achieved, else None."""
+        """(gamma, K, closed loop, margin, rcond) when SB10AD succeeds with a stable loop, else None."""
         P = self.P
         self.evaluations += 1
         try:
@@ -343,10 +345,18 @@ class _Search:
         margin = -float(np.max(np.linalg.eigvals(N.A).real)) if N.nstates else np.inf
         if not margin > 0.0:
             return None
-        norm, peak = hinf_norm(N)
-        if not norm <= gamma * (1.0 + self.slack):
-            return None
-        return K, N, norm, peak, margin, tuple(float(r) for r in out[-1])
+        return gamma, K, N, margin, tuple(float(r) for r in out[-1])
+
+    def verified(self, feasible):
+        """The lowest-gamma result whose closed-loop norm (AB13DD) is within its gamma, with the norm."""
+        for gamma, K, N, margin, rcond in sorted(feasible, key=lambda r: r[0]):
+            norm, peak = hinf_norm(N)
+            if norm <= gamma * (1.0 + self.slack):
+                return gamma, K, N, norm, peak, margin, rcond
+        raise DesignError(
+            f"no SB10AD controller achieves its gamma on the rebuilt closed loop (tried "
+            f"{len(feasible)} levels); numerical trouble in the Riccati solutions: scale the plant"
+        )
 
 
 def _bisect(P, nmeas, ncon, low, high, rtol, gamma_max) -> HinfResult:
@@ -358,44 +368,45 @@ def _bisect(P, nmeas, ncon, low, high, rtol, gamma_max) -> HinfResult:
     """
     search = _Search(P, nmeas, ncon, rtol)
     step = _first_step(low, high, rtol)
-    best = search.attempt(high)
-    while best is None:
+    feasible = [r for r in [search.attempt(high)] if r is not None]
+    while not feasible:
         low, high, step = high, high * step, min(step * step, _GROWTH)
         if high > gamma_max:
             raise DesignError(
                 f"no stabilizing controller achieves ||F_l(P, K)||_inf <= {gamma_max:.3g}; "
                 "check the weights (they must be stable) and the plant's scaling"
             )
-        best = search.attempt(high)
-    low, better, better_gamma = _lower_end(search, low, high, rtol, step)
-    if better is not None:
-        best, high = better, better_gamma
+        feasible = [r for r in [search.attempt(high)] if r is not None]
+    low, high = _lower_end(search, low, high, rtol, step, feasible)
     while low > 0.0 and high / low - 1.0 > rtol:
         mid = math.sqrt(low * high)
         trial = search.attempt(mid)
         if trial is None:
             low = mid
         else:
-            best, high = trial, mid
-    K, N, norm, peak, margin, rcond = best
-    return HinfResult(K, N, float(high), float(low), rtol, norm, peak, margin, rcond, search.evaluations)
+            feasible.append(trial)
+            high = mid
+    gamma, K, N, norm, peak, margin, rcond = search.verified(feasible)
+    return HinfResult(K, N, float(gamma), float(low), rtol, norm, peak, margin, rcond, search.evaluations)
 
 
 def _first_step(low, high, rtol) -> float:
     return _GROWTH if low <= 0.0 else min(max(high / low, 1.0 + 10.0 * rtol), _GROWTH)
 
 
-def _lower_end(search, low, high, rtol, step):
-    """Move the low end down until it is infeasible: (low, better result or None, its gamma)."""
-    found, found_gamma = None, high
+def _lower_end(search, low, high, rtol, step, feasible):
+    """Move the low end down until it is infeasible; feasible results join ``feasible``.
+    Returns the new (low, high)."""
     if low > 0.0 and high / low - 1.0 <= rtol:
-        return low, None, high
+        return low, high
+    top = high
     trial_gamma = low if low > 0.0 else high / _GROWTH
     while True:
         trial = search.attempt(trial_gamma)
         if trial is None:
-            return trial_gamma, found, found_gamma
-        found, found_gamma = trial, trial_gamma
-        if trial_gamma < 1e-12 * high:
-            return 0.0, found, found_gamma
+            return trial_gamma, high
+        feasible.append(trial)
+        high = trial_gamma
+        if trial_gamma < 1e-12 * top:
+            return 0.0, high
         trial_gamma, step = trial_gamma / step, min(step * step, _GROWTH)
