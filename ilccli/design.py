@@ -7,7 +7,9 @@ status line per D-K iteration, and writes the "controller" artifact: the control
 under ``system`` (the BSPA-reduced one when it qualifies), ``full``, ``plant``, ``w1``,
 ``w2``, ``filter``, the peaks, ``rp_achieved`` and the D-K ``history``; the curves go to the
 ``.npz`` sidecar (``omega``, ``rp``, ``rp_full``: |W1 S| + |W2 T| of the controller used
-and of the full one; ``omega_design``, ``mu_design``: the D-K design grid and its mu).
+and of the full one; ``controller``, ``controller_full``: their frequency responses on the
+same grid (thesis figs. 5.3, 5.4); ``omega_design``, ``mu_design``: the D-K design grid and
+its mu).
 
 When robust performance (5.1) is not achieved the artifact is still written, the summary
 says "robust performance NOT achieved", and ``--require-rp`` makes the exit code 3.
@@ -22,6 +24,7 @@ import control
 import numpy as np
 
 from ilcbase.artifacts import read_system, write_artifact
+from ilcbase.lti import freqresp
 from ilcbase.errors import ConfigError
 from ilcbase.progress import status
 from robust import design_rilc, parse_weight
@@ -101,9 +104,11 @@ def _artifact(design):
         "stop_reason": synthesis.stop_reason, "scaled_norm": synthesis.scaled_norm,
         "tf": control.tf(design.controller),
     }
-    arrays = {"omega": design.performance.omega, "rp": design.performance.direct,
+    omega = design.performance.omega
+    arrays = {"omega": omega, "rp": design.performance.direct,
               "rp_full": design.performance_full.direct, "omega_design": synthesis.omega,
-              "mu_design": synthesis.mu_upper}
+              "mu_design": synthesis.mu_upper, "controller": freqresp(design.controller, omega)[:, 0, 0],
+              "controller_full": freqresp(design.full, omega)[:, 0, 0]}
     return payload, arrays
 
 

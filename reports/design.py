@@ -45,12 +45,11 @@ def design_section(case: Case, links: list[int]) -> Section:
                              iteration_figure({"mu peak": [h["mu_peak"] for h in p["history"]],
                                                "gamma": [h["gamma"] for h in p["history"]]},
                                               ylabel="peak", log=False), key=f"fig-dk-link{link}"))
-        if "controller_omega" in arrays:
-            blocks.append(Figure(
-                f"Link {link}: designed and BSPA-reduced controller (cf. thesis figs. 5.3, 5.4)",
-                bode_figure(arrays["controller_omega"], {f"full, order {p['full_order']}": arrays["controller_full"],
-                                                         f"reduced, order {p['order']}": arrays["controller_reduced"]}),
-                key=f"fig-controller-link{link}"))
+        blocks.append(Figure(
+            f"Link {link}: designed and BSPA-reduced controller (cf. thesis figs. 5.3, 5.4)",
+            bode_figure(arrays["omega"], {f"full, order {p['full_order']}": arrays["controller_full"],
+                                          f"used, order {p['order']}": arrays["controller"]}),
+            key=f"fig-controller-link{link}"))
         blocks.append(Figure(
             f"Link {link}: |W1 S| + |W2 T| of the full and the reduced controller",
             magnitude_figure(arrays["omega"], {"full": arrays["rp_full"], "reduced": arrays["rp"]},

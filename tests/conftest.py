@@ -10,3 +10,22 @@ import os
 
 for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_variable, "1")
+
+import pytest  # noqa: E402  (after the thread limits, before anything imports numpy)
+
+
+@pytest.fixture(scope="session")
+def thesis_design():
+    """The thesis design of sec. 5.5 (link 2, Gn = (4.11), W1 = 1/(0.09 s + 1), W2 (5.10)), computed
+    once per session for every package that needs it; returns (design, per-iteration history).
+    Judged on >= 2,000 points from 1e-3 to 1e5 rad/s (issue 4)."""
+    import numpy as np
+
+    import ilcdata
+    from robust.rilc import design_rilc
+
+    history = []
+    design = design_rilc(ilcdata.load_model("thesis-g2r"), ilcdata.load_model("thesis-w1"),
+                         ilcdata.load_model("thesis-w2"), omega_check=np.logspace(-3, 5, 3000),
+                         callback=history.append)
+    return design, history

@@ -2,7 +2,6 @@ import control
 import numpy as np
 import pytest
 
-import robust
 from ilc.montecarlo import MonteCarloResult, monte_carlo, random_delta
 from ilc.records import merge_arrays, split_arrays
 from ilcbase.errors import ConfigError
@@ -69,16 +68,11 @@ def test_monte_carlo_validates(thesis, thesis_reference):
 
 
 @pytest.fixture(scope="session")
-def dk_controller(thesis):
-    """The controller of the D-K issue (issue 4), designed once per session."""
-    if not hasattr(robust, "design_rilc"):
-        pytest.skip("robust.design_rilc (issue 4, D-K iteration) is not on main yet")
-    design = robust.design_rilc(thesis["Gn"], thesis["W1"], thesis["W2"])
-    # the controller to use: `.system` by the results convention of the common brief, or
-    # `.controller` as robust.musyn's result names it
-    controller = design.system if hasattr(design, "system") else design.controller
-    assert isinstance(controller, control.LTI)
-    return controller
+def dk_controller(thesis_design):
+    """The controller of the D-K issue (issue 4): the session's thesis design (tests/conftest.py)."""
+    design, _ = thesis_design
+    assert isinstance(design.controller, control.LTI) and design.rp_achieved
+    return design.controller
 
 
 def test_dk_controller_converges_for_200_random_delta(thesis, thesis_reference, dk_controller):

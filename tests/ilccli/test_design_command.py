@@ -34,6 +34,13 @@ def test_design_writes_the_controller_artifact_with_its_history(designed, capfd)
     assert payload["rp_achieved"] is True and payload["mu_peak"] <= payload["mu_peak_full"] * 1.02
     np.testing.assert_allclose(artifact.array("rp"), again.direct, rtol=1e-9)
     assert decode_system(payload["full"]).nstates == payload["full_order"] >= payload["order"]
+    # frequency responses of the used and the full controller (figs. 5.3, 5.4), on the same grid
+    w = artifact.array("omega")
+    np.testing.assert_allclose(artifact.array("controller")[::300], [complex(C(1j * wk)) for wk in w[::300]],
+                               rtol=1e-8)
+    full = decode_system(payload["full"])
+    np.testing.assert_allclose(artifact.array("controller_full")[::300], [complex(full(1j * wk)) for wk in w[::300]],
+                               rtol=1e-8)
     assert artifact.provenance["inputs"]["plant"]["sha256"]
 
 

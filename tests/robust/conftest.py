@@ -23,7 +23,6 @@ from __future__ import annotations
 import warnings
 
 import control
-import control
 import cvxpy as cp
 import numpy as np
 import pytest
@@ -165,17 +164,3 @@ def distillation_by_hand():
 @pytest.fixture(scope="session")
 def distillation():
     return distillation_by_hand()
-
-
-THESIS_DENSE = np.logspace(-3, 5, 3000)   # issue 4: >= 2,000 points from 1e-3 to 1e5 rad/s
-
-
-@pytest.fixture(scope="session")
-def thesis_design():
-    """The thesis design of sec. 5.5 (link 2, W1 = 1/(0.09 s + 1)), computed once per session."""
-    from robust.rilc import design_rilc
-
-    history = []
-    design = design_rilc(ilcdata.load_model("thesis-g2r"), ilcdata.load_model("thesis-w1"),
-                         ilcdata.load_model("thesis-w2"), omega_check=THESIS_DENSE, callback=history.append)
-    return design, history
