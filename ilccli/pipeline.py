@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import logging
 import sys
 import time
@@ -147,8 +148,10 @@ def _run_stage(stage: Stage, directory: Path, key: str, upstream) -> StageRun:
     stamp = {
         "key": key,
         "seconds": seconds,
-        "outputs": {name: {"path": str(p.relative_to(directory) if p.is_relative_to(directory) else p),
-                           "sha256": sha256_file(p)} for name, p in produced.items()},
+        # relative to the stage directory (".." for files a stage writes beside it, like the
+        # report), so a case directory can be moved or copied and stay valid
+        "outputs": {name: {"path": os.path.relpath(p, directory), "sha256": sha256_file(p)}
+                    for name, p in produced.items()},
     }
     with atomic_write(directory / ".stamp.json") as handle:
         json.dump(stamp, handle, indent=1)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import os
 import shlex
 from pathlib import Path
 from typing import Any
@@ -47,7 +48,7 @@ def run(args) -> int:
         runs = run_pipeline(stages, case_dir)
         _write_pipeline(case_dir, runs, config)
         report = run_pipeline([_report_stage(runs)], case_dir)
-    files = report[0].outputs
+    files = {name: os.path.normpath(path) for name, path in report[0].outputs.items()}
     print(f"report: {files['html']}")
     print(f"        {files['pdf']}")
     return 0

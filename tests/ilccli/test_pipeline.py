@@ -76,3 +76,19 @@ def test_interrupted_stage_keeps_earlier_artifacts_and_resumes(tmp_path):
 def test_code_fingerprint_is_stable_within_a_process():
     from ilccli.pipeline import code_fingerprint
     assert code_fingerprint() == code_fingerprint()
+
+
+def test_outputs_beside_the_stage_directory_are_cached_too(tmp_path):
+    calls = []
+
+    def report(ctx):
+        calls.append("report")
+        path = ctx.directory.parent / "report.html"
+        path.write_text("<html></html>")
+        return {"html": path}
+
+    stages = [Stage("report", report, config={"k": 1})]
+    run_pipeline(stages, tmp_path, fingerprint="x", announce=lambda s: None)
+    runs = run_pipeline(stages, tmp_path, fingerprint="x", announce=lambda s: None)
+    assert calls == ["report"] and runs[0].status == "cached"
+    assert runs[0].outputs["html"].resolve() == (tmp_path / "report.html").resolve()

@@ -148,10 +148,11 @@ def test_report_renders_in_chromium_and_pdftoppm(case, tmp_path):
 def test_second_run_redoes_nothing(case, tmp_path):
     copy = tmp_path / "copy"
     shutil.copytree(case, copy)
-    before = {p: p.stat().st_mtime_ns for p in copy.rglob("*.npz")}
+    written = [*copy.rglob("*.npz"), copy / "report.html", copy / "report.pdf"]
+    before = {p: p.stat().st_mtime_ns for p in written}
     assert main(["-q", "run", str(SMALL), "--out", str(copy)]) == 0
     assert set(_statuses(copy).values()) == {"cached"}
-    assert {p: p.stat().st_mtime_ns for p in copy.rglob("*.npz")} == before
+    assert {p: p.stat().st_mtime_ns for p in written} == before  # artifacts and the report untouched
 
 
 def test_changing_a_weight_reruns_design_and_after_not_identification(case, tmp_path):
