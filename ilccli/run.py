@@ -117,6 +117,9 @@ def _simulate_stage(config, link: int, log) -> Stage:
     runs = {name: (["--w1", spec], name == "thesis") for name, spec in sim["w1"].items() if spec}
     if sim["filter"]:
         runs["filter"] = (["--w1", sim["w1"]["thesis"], "--filter", sim["filter"]], False)
+    truth = ilcdata.path(f"thesis-g{link}.json")  # the plant the bundled records were made with
+    if sim["truth"]:
+        runs["truth"] = (["--w1", sim["w1"]["thesis"], "--truth", truth], False)
     unknown = set(runs) - set(TRIAL_VARIANTS)
     if unknown:
         raise ConfigError(f"simulate.w1: unknown variant(s) {sorted(unknown)}; the report knows {list(TRIAL_VARIANTS)}")
@@ -130,7 +133,7 @@ def _simulate_stage(config, link: int, log) -> Stage:
                  "-o", c.directory / f"trials-{name}.json"] for name, (flags, monte) in runs.items()]
 
     return _command(f"{g}/simulate", log, sim, [f"{g}/design"], commands,
-                    {name: f"trials-{name}.json" for name in runs})
+                    {name: f"trials-{name}.json" for name in runs}, inputs={"truth": truth} if sim["truth"] else None)
 
 
 def _adaptive_stage(config, log) -> Stage:

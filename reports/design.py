@@ -27,11 +27,15 @@ def design_section(case: Case, links: list[int]) -> Section:
             continue
         p, arrays = artifact.payload, artifact.arrays
         verdict = ("achieved" if p["rp_achieved"] else "NOT achieved")
+        gain = np.abs(arrays["controller"])
         blocks.append(Paragraph(
             f"Link {link}: robust performance {verdict}: full controller of order {p['full_order']}, peak "
             f"{p['mu_peak_full']:.5f}; reduced to order {p['order']}, peak {p['mu_peak']:.5f} at "
             f"{p['mu_peak_frequency']:.4g} rad/s. D-K stopped: {p['stop_reason']} (best iteration "
-            f"{p['best_iteration']})."))
+            f"{p['best_iteration']}). The controller's gain peaks at {gain.max():.4g} V/deg at "
+            f"{arrays['omega'][gain.argmax()]:.4g} rad/s and is {gain[-1]:.4g} V/deg at {arrays['omega'][-1]:.3g} rad/s: "
+            "the thesis problem has no control-effort weight, so nothing limits the gain where the plant's "
+            "non-minimum-phase zeros sit; a rig with noisy sensors may want one (it raises the peak mu)."))
         rows = tuple((str(h["index"]), f"{h['gamma']:.5f}", f"{h['mu_peak']:.5f}",
                       ", ".join(map(str, h["d_orders"])), str(h["controller_order"]), f"{h['seconds']:.2f}")
                      for h in p["history"])

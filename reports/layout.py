@@ -32,6 +32,7 @@ TRIAL_VARIANTS = {
     "unity": "W1 = 1",
     "high": "W1 = 4/(0.1 s + 1)",
     "filter": "W1 = 1/(0.09 s + 1) with the 10 rad/s implementation filter",
+    "truth": "W1 = 1/(0.09 s + 1) on the rig's true plant (4.4)/(4.5) instead of (1 + Delta W2) Gn",
 }
 ADAPTIVE_VARIANTS = {
     "sgn": "eta = [x, sgn(x)], exact velocities",

@@ -46,7 +46,7 @@ def learning_section(case: Case, group: str) -> Section:
                         tuple(rows), key="trials"))
     for name, artifact in runs.items():
         blocks.append(Paragraph(f"{TRIAL_VARIANTS[name]}: {artifact.payload['trials']['diagnosis']}"))
-    figures = ", ".join(f"{a}/{b}" for a, b, _ in (_THESIS_FIGURES[n] for n in runs))
+    figures = ", ".join(f"{a}/{b}" for a, b, _ in (_THESIS_FIGURES[n] for n in runs if n in _THESIS_FIGURES))
     blocks.append(Figure(f"RMS norm of the tracking error per iteration (cf. thesis figs. {figures})",
                          iteration_figure({TRIAL_VARIANTS[n]: a.payload["trials"]["rms"] for n, a in runs.items()},
                                           ylabel="RMS error (deg)"), key="fig-rms"))
@@ -71,7 +71,9 @@ def _trajectory_figure(name, artifact) -> Figure:
     shown = sorted({0, min(1, last), best} | ({last} if np.max(np.abs(errors[last])) <= scale else set()))
     series = {"y_d": reference}
     series.update({f"y, trial {k + 1}" + (" (lowest RMS)" if k == best else ""): reference - errors[k] for k in shown})
-    caption = f"Output trajectories, {TRIAL_VARIANTS[name]} (cf. thesis fig. {_THESIS_FIGURES[name][2]})"
+    caption = f"Output trajectories, {TRIAL_VARIANTS[name]}"
+    if name in _THESIS_FIGURES:
+        caption += f" (cf. thesis fig. {_THESIS_FIGURES[name][2]})"
     if last not in shown:
         caption += (f"; trial {last + 1} is not drawn: its error reaches {np.max(np.abs(errors[last])):.3g} deg "
                     f"(RMS {t['rms'][-1]:.3g}), see the contraction figure")

@@ -75,7 +75,7 @@ def _thesis_controller_rows(case: Case) -> list[tuple[str, str, str, str]]:
 def _learning_rows(case: Case) -> list[tuple[str, str, str, str]]:
     rows = []
     claims = {"thesis": "agrees with (5.2)", "unity": "converges to zero", "high": "converges to a higher non-zero value",
-              "filter": "converges on the rig (figs. 5.15, 5.16)"}
+              "filter": "converges on the rig (figs. 5.15, 5.16)", "truth": "not simulated in the thesis"}
     for name, claim in claims.items():
         artifact = case.trials("link2", name)
         if artifact is None:
