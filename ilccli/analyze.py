@@ -12,13 +12,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import control
-import numpy as np
-
-from ilcbase.artifacts import decode_system, read_artifact, read_system, write_artifact
+from ilcbase.artifacts import decode_system, read_artifact, write_artifact
 from ilcbase.errors import ConfigError
 from ilcbase.progress import status
-from robust import parse_weight, robust_performance
+from robust import robust_performance
+
+from .options import frequency_grid, low_pass, system_file, weight
 
 __all__ = ["register", "run"]
 
@@ -48,13 +47,13 @@ def register(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     inputs = {"plant": args.plant, "controller": args.controller}
-    Gn = _read(args.plant, "--plant", _PLANT_KINDS)
+    Gn = system_file(args.plant, "--plant", kinds=_PLANT_KINDS)
     controller = _read_artifact(args.controller, "--controller")
     C = decode_system(controller.payload["system"], f"--controller '{args.controller}', field 'system'")
     W1 = _weight(args.w1, "--w1", controller, "w1", inputs)
     W2 = _weight(args.w2, "--w2", controller, "w2", inputs)
-    F = _filter(args.filter, inputs) if args.filter else None
-    result = robust_performance(C, Gn, W1, W2, _grid(args.omega), filter=F)
+    F = low_pass(args.filter, "--filter", inputs) if args.filter else None
+    result = robust_performance(C, Gn, W1, W2, frequency_grid(args.omega, "--omega"), filter=F)
     payload = {
         "peak": result.peak, "peak_frequency": result.peak_frequency, "mu_peak": result.mu_peak,
         "mu_peak_frequency": result.mu.peak_frequency, "agreement": result.agreement, "holds": result.holds,
@@ -80,43 +79,14 @@ def _read_artifact(path: str, option: str):
     return artifact
 
 
-def _read(path: str, option: str, kinds):
-    if not Path(path).is_file():
-        raise ConfigError(f"{option} '{path}': file not found")
-    return read_system(path, kinds)
-
-
 def _weight(spec, option, controller, key, inputs):
+    """``option``'s weight, or the controller artifact's when the option is not given."""
     if spec is None:
         if controller.payload.get(key) is None:
             raise ConfigError(f"{option} is needed: '{controller.path}' carries no '{key}' "
                               f"(e.g. {option} {'thesis' if key == 'w1' else 'tau=0.01,r0=0.5,rinf=2'})")
         return decode_system(controller.payload[key], f"'{controller.path}', field '{key}'")
-    if spec.endswith(".json"):
-        inputs[option.lstrip("-")] = spec
-        return _read(spec, option, ("model", "weight"))
-    return parse_weight(spec, name=option)
-
-
-def _filter(spec: str, inputs):
-    try:
-        cutoff = float(spec)
-    except ValueError:
-        return _weight(spec, "--filter", None, "filter", inputs)
-    if not np.isfinite(cutoff) or cutoff <= 0:
-        raise ConfigError(f"--filter {spec!r}: a cut-off frequency must be positive (rad/s)")
-    return control.tf([cutoff], [1.0, cutoff])
-
-
-def _grid(text: str) -> np.ndarray:
-    parts = text.split(":")
-    try:
-        low, high, count = float(parts[0]), float(parts[1]), int(parts[2])
-    except (IndexError, ValueError):
-        raise ConfigError(f"--omega {text!r}: expected LOW:HIGH:N, e.g. {_DEFAULT_GRID}") from None
-    if len(parts) != 3 or not 0 < low < high or count < 3 or not np.isfinite(high):
-        raise ConfigError(f"--omega {text!r}: expected 0 < LOW < HIGH and N >= 3, e.g. {_DEFAULT_GRID}")
-    return np.logspace(np.log10(low), np.log10(high), count)
+    return weight(spec, option, inputs)
 
 
 def _summary(result, path: Path) -> None:

@@ -21,20 +21,19 @@ import argparse
 from pathlib import Path
 
 import control
-import numpy as np
 
-from ilcbase.artifacts import read_system, write_artifact
+from ilcbase.artifacts import write_artifact
 from ilcbase.lti import freqresp
-from ilcbase.errors import ConfigError
 from ilcbase.progress import status
-from robust import design_rilc, parse_weight
+from robust import design_rilc
+
+from .options import frequency_grid, low_pass, system_file, weight
 
 from .main import EXIT_RP_NOT_ACHIEVED
 
 __all__ = ["register", "run"]
 
 _PLANT_KINDS = ("nominal", "plant", "model")
-_WEIGHT_KINDS = ("model", "weight")
 
 
 def register(subparsers) -> None:
@@ -67,11 +66,11 @@ def register(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     inputs = {"plant": args.plant}
-    Gn = _read(args.plant, "NOMINAL.json", _PLANT_KINDS)
-    W1, W2 = _weight(args.w1, "--w1", inputs), _weight(args.w2, "--w2", inputs)
-    F = _filter(args.filter, inputs) if args.filter else None
-    design = design_rilc(Gn, W1, W2, filter=F, omega=_grid(args.omega, "--omega") if args.omega else None,
-                         omega_check=_grid(args.check, "--check"), max_iterations=args.max_iterations,
+    Gn = system_file(args.plant, "NOMINAL.json", kinds=_PLANT_KINDS)
+    W1, W2 = weight(args.w1, "--w1", inputs), weight(args.w2, "--w2", inputs)
+    F = low_pass(args.filter, "--filter", inputs) if args.filter else None
+    design = design_rilc(Gn, W1, W2, filter=F, omega=frequency_grid(args.omega, "--omega", min_points=8) if args.omega else None,
+                         omega_check=frequency_grid(args.check, "--check", min_points=8), max_iterations=args.max_iterations,
                          max_reduced_order=args.max_order, reduce_rtol=args.reduce_rtol, callback=_progress)
     payload, arrays = _artifact(design)
     config = {k: getattr(args, k) for k in ("w1", "w2", "filter", "omega", "check", "max_iterations",
@@ -131,35 +130,3 @@ def _summary(design, path: Path) -> None:
     status(f"wrote {path}")
 
 
-def _read(path: str, option: str, kinds):
-    if not Path(path).is_file():
-        raise ConfigError(f"{option} '{path}': file not found")
-    return read_system(path, kinds)
-
-
-def _weight(spec: str, option: str, inputs):
-    if spec.endswith(".json"):
-        inputs[option.lstrip("-")] = spec
-        return _read(spec, option, _WEIGHT_KINDS)
-    return parse_weight(spec, name=option)
-
-
-def _filter(spec: str, inputs):
-    try:
-        cutoff = float(spec)
-    except ValueError:
-        return _weight(spec, "--filter", inputs)
-    if not np.isfinite(cutoff) or cutoff <= 0:
-        raise ConfigError(f"--filter {spec!r}: a cut-off frequency must be positive (rad/s)")
-    return control.tf([cutoff], [1.0, cutoff])
-
-
-def _grid(text: str, option: str) -> np.ndarray:
-    parts = text.split(":")
-    try:
-        low, high, count = float(parts[0]), float(parts[1]), int(parts[2])
-    except (IndexError, ValueError):
-        raise ConfigError(f"{option} {text!r}: expected LOW:HIGH:N, e.g. 1e-3:1e5:3000") from None
-    if len(parts) != 3 or not 0 < low < high or count < 8 or not np.isfinite(high):
-        raise ConfigError(f"{option} {text!r}: expected 0 < LOW < HIGH and N >= 8, e.g. 1e-3:1e5:3000")
-    return np.logspace(np.log10(low), np.log10(high), count)

@@ -12,15 +12,16 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ilcbase.artifacts import decode_system, read_artifact, read_system, write_artifact
+from ilcbase.artifacts import decode_system, read_artifact, write_artifact
 from ilcbase.errors import ConfigError
 from ilcbase.progress import status
 from ilc import HOLDS, monte_carlo, robust_ilc, sine_reference, split_arrays
-from robust import parse_weight, perturbed_plant
+from robust import perturbed_plant
+
+from .options import low_pass, system_file, weight
 
 __all__ = ["register", "run"]
 
-_SYSTEM_KINDS = ("plant", "nominal", "model", "controller")
 
 
 def register(subparsers) -> None:
@@ -34,8 +35,9 @@ def register(subparsers) -> None:
                         "as '1/(0.09s+1)', or a model file (default: the artifact's W1)")
     parser.add_argument("--w2", metavar="SPEC", help="uncertainty weight: 'tau=0.01,r0=0.5,rinf=2', TF text or a "
                         "model file (required for a bare controller model)")
-    parser.add_argument("--filter", metavar="SPEC", help="implementation low-pass in series with C (sec. 5.6), e.g. "
-                        "'10/(s+10)' or thesis-filter.json; 'none' to drop the artifact's filter")
+    parser.add_argument("--filter", metavar="SPEC", help="implementation low-pass in series with C (sec. 5.6): a "
+                        "cut-off in rad/s (10 means 10/(s+10)), TF text or thesis-filter.json; 'none' to drop the "
+                        "artifact's filter")
     parser.add_argument("--delta", type=float, default=0.5, help="scalar Delta of the true plant (default 0.5)")
     parser.add_argument("--truth", metavar="PLANT.json", help="true plant instead of (1 + delta W2) Gn, e.g. (4.5)")
     parser.add_argument("--iterations", type=int, default=30, help="number of trials (default 30)")
@@ -77,16 +79,16 @@ def _systems(args):
         raise ConfigError(f"'{args.controller}': no controller under 'system'; payload keys are {sorted(payload)}")
     C = decode_system(payload["system"], f"artifact '{args.controller}', field 'system'")
     bare = artifact.kind == "model"
-    Gn = _file_system(args.plant, "--plant", inputs) if args.plant else _field(payload, "plant", args.controller, bare)
-    W2 = _weight(args.w2, "--w2", inputs) if args.w2 else _field(payload, "w2", args.controller, bare)
-    W1 = _weight(args.w1, "--w1", inputs) if args.w1 else _field(payload, "w1", args.controller, bare)
+    Gn = system_file(args.plant, "--plant", inputs) if args.plant else _field(payload, "plant", args.controller, bare)
+    W2 = weight(args.w2, "--w2", inputs) if args.w2 else _field(payload, "w2", args.controller, bare)
+    W1 = weight(args.w1, "--w1", inputs) if args.w1 else _field(payload, "w1", args.controller, bare)
     if args.filter and args.filter.strip().lower() == "none":
         F = None
     elif args.filter:
-        F = _weight(args.filter, "--filter", inputs)
+        F = low_pass(args.filter, "--filter", inputs)
     else:
         F = None if bare or payload.get("filter") is None else decode_system(payload["filter"], "field 'filter'")
-    truth = _file_system(args.truth, "--truth", inputs) if args.truth else None
+    truth = system_file(args.truth, "--truth", inputs) if args.truth else None
     return {"C": C, "Gn": Gn, "W1": W1, "W2": W2, "filter": F, "truth": truth}, inputs
 
 
@@ -99,19 +101,6 @@ def _field(payload, key, path, bare):
 
 
 _EXAMPLES = {"plant": "--plant thesis-g2r.json", "w1": "--w1 '1/(0.09s+1)'", "w2": "--w2 'tau=0.01,r0=0.5,rinf=2'"}
-
-
-def _file_system(path, option, inputs):
-    if not Path(path).is_file():
-        raise ConfigError(f"{option} '{path}': file not found")
-    inputs[option.lstrip("-")] = path
-    return read_system(path, _SYSTEM_KINDS)
-
-
-def _weight(spec, option, inputs):
-    if spec.endswith(".json"):
-        return _file_system(spec, option, inputs)
-    return parse_weight(spec, name=option)
 
 
 def _config(args) -> dict:

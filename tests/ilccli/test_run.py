@@ -4,7 +4,6 @@ The small case (tests/ilccli/small_case.toml) runs every stage with few orders a
 so these tests check the mechanism and the report, not the thesis figures (other tests do)."""
 
 import html.parser
-import json
 import os
 import shutil
 import signal

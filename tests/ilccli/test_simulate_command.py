@@ -84,3 +84,7 @@ def test_filter_option_text_file_and_none(tmp_path):
     assert main(["-q", "simulate", controller, *BARE, *SHORT, "--filter", "none", "-o", str(out)]) == 0
     without, _ = read_trials(out)
     assert without.systems["filter"] is None and not np.allclose(without.rms, with_text.rms)
+    # a number is a cut-off in rad/s, as in `ilc analyze --filter 10` and `ilc design --filter 10`
+    assert main(["-q", "simulate", controller, *BARE, *SHORT, "--filter", "10", "-o", str(out)]) == 0
+    with_cutoff, _ = read_trials(out)
+    np.testing.assert_allclose(with_cutoff.rms, with_text.rms, rtol=1e-12)

@@ -1,0 +1,61 @@
+"""Option values shared by the stage commands: systems from files, weights, filters, grids.
+
+One parser per kind of option, so ``--w1``, ``--filter`` or ``--omega`` mean the same thing
+in every command.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import control
+import numpy as np
+
+from ilcbase.artifacts import read_system
+from ilcbase.errors import ConfigError
+from robust import parse_weight
+
+__all__ = ["SYSTEM_KINDS", "WEIGHT_KINDS", "system_file", "weight", "low_pass", "frequency_grid"]
+
+SYSTEM_KINDS = ("plant", "nominal", "model", "controller")
+WEIGHT_KINDS = ("model", "weight")
+
+
+def system_file(path: str | Path, option: str, inputs: dict | None = None, kinds=SYSTEM_KINDS):
+    """The main system of the file given to ``option``; the file is recorded in ``inputs``."""
+    if not Path(path).is_file():
+        raise ConfigError(f"{option} '{path}': file not found")
+    if inputs is not None:
+        inputs[option.lstrip("-")] = str(path)
+    return read_system(path, kinds)
+
+
+def weight(spec: str, option: str, inputs: dict | None = None):
+    """A weight: a model file (``.json``), a W1 preset, ``tau=..,r0=..,rinf=..`` (5.10) or TF text."""
+    if spec.endswith(".json"):
+        return system_file(spec, option, inputs, WEIGHT_KINDS)
+    return parse_weight(spec, name=option)
+
+
+def low_pass(spec: str, option: str = "--filter", inputs: dict | None = None):
+    """A filter in the loop: a number is the cut-off of c/(s + c) in rad/s (``10`` for sec. 5.6),
+    anything else is read as by :func:`weight`."""
+    try:
+        cutoff = float(spec)
+    except ValueError:
+        return weight(spec, option, inputs)
+    if not np.isfinite(cutoff) or cutoff <= 0:
+        raise ConfigError(f"{option} {spec!r}: a cut-off frequency must be positive (rad/s)")
+    return control.tf([cutoff], [1.0, cutoff])
+
+
+def frequency_grid(text: str, option: str, min_points: int = 3) -> np.ndarray:
+    """A log-spaced grid from ``LOW:HIGH:N`` (rad/s)."""
+    parts = text.split(":")
+    try:
+        low, high, count = float(parts[0]), float(parts[1]), int(parts[2])
+    except (IndexError, ValueError):
+        raise ConfigError(f"{option} {text!r}: expected LOW:HIGH:N, e.g. 1e-3:1e5:3000") from None
+    if len(parts) != 3 or not 0 < low < high or count < min_points or not np.isfinite(high):
+        raise ConfigError(f"{option} {text!r}: expected 0 < LOW < HIGH and N >= {min_points}, e.g. 1e-3:1e5:3000")
+    return np.logspace(np.log10(low), np.log10(high), count)
