@@ -94,9 +94,16 @@ def _link_stages(config, link: int, log) -> list[Stage]:
                  lambda c: [["export", _up(c, "design", "controller"), "--dt", exp["dt"], "--format", exp["formats"],
                              "--name", exp["name"], *(["--prewarp", exp["prewarp"]] if exp["prewarp"] else []),
                              "-o", c.directory / "export"]],
-                 {"export": "export.json", **{f: f"export.{f}" for f in ("mat", "c", "h")
-                                              if f in exp["formats"].split(",") or (f == "h" and "c" in exp["formats"])}}),
+                 _export_files(exp["formats"])),
     ]
+
+
+def _export_files(formats: str) -> dict[str, str]:
+    """The files `ilc export -o .../export --format FORMATS` writes (C comes as a source and a header)."""
+    files = {"json": ["export.json"], "mat": ["export.mat"], "c": ["export.c", "export.h"]}
+    chosen = [f.strip() for f in formats.split(",") if f.strip()]
+    return {Path(name).suffix[1:] if fmt != "json" else "export": name
+            for fmt in chosen for name in files.get(fmt, [])}
 
 
 def _thesis_analysis(config, log) -> Stage:
@@ -115,6 +122,9 @@ def _simulate_stage(config, link: int, log) -> Stage:
     sim = config["simulate"]
     g = f"link{link}"
     runs = {name: (["--w1", spec], name == "thesis") for name, spec in sim["w1"].items() if spec}
+    if (sim["filter"] or sim["truth"]) and not sim["w1"]["thesis"]:
+        raise ConfigError("simulate.w1.thesis is empty, but the filter and truth runs use it; give it a W1 "
+                          "or set simulate.filter = \"\" and simulate.truth = false")
     if sim["filter"]:
         runs["filter"] = (["--w1", sim["w1"]["thesis"], "--filter", sim["filter"]], False)
     truth = ilcdata.path(f"thesis-g{link}.json")  # the plant the bundled records were made with
