@@ -45,13 +45,7 @@ def magnitude_figure(omega: np.ndarray, curves: Mapping[str, np.ndarray], *, yla
         ax.semilogx(omega, curve, label=label)
     if bound is not None:
         ax.axhline(bound, color="k", linestyle="--", linewidth=0.8, label=f"bound {bound:g}")
-    ax.set_xlabel("frequency (rad/s)")
-    ax.set_ylabel(ylabel)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    if title:
-        ax.set_title(title)
-    return figure
+    return _finish(figure, ax, "frequency (rad/s)", ylabel, title)
 
 
 def time_figure(t: np.ndarray, series: Mapping[str, np.ndarray], *, ylabel: str, title: str = "") -> Figure:
@@ -60,13 +54,7 @@ def time_figure(t: np.ndarray, series: Mapping[str, np.ndarray], *, ylabel: str,
     ax = figure.subplots()
     for label, values in series.items():
         ax.plot(t, values, label=label, linewidth=1.0)
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel(ylabel)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    if title:
-        ax.set_title(title)
-    return figure
+    return _finish(figure, ax, "time (s)", ylabel, title)
 
 
 def iteration_figure(series: Mapping[str, Sequence[float]], *, ylabel: str, log: bool = True,
@@ -79,13 +67,7 @@ def iteration_figure(series: Mapping[str, Sequence[float]], *, ylabel: str, log:
         ax.plot(np.arange(1, values.size + 1), values, marker="o", markersize=3, label=label)
     if log:
         ax.set_yscale("log")
-    ax.set_xlabel("iteration")
-    ax.set_ylabel(ylabel)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    if title:
-        ax.set_title(title)
-    return figure
+    return _finish(figure, ax, "iteration", ylabel, title)
 
 
 def path_figure(paths: Mapping[str, tuple[np.ndarray, np.ndarray]], *, title: str = "") -> Figure:
@@ -95,13 +77,7 @@ def path_figure(paths: Mapping[str, tuple[np.ndarray, np.ndarray]], *, title: st
     for label, (x, y) in paths.items():
         ax.plot(x, y, label=label, linewidth=1.0)
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    if title:
-        ax.set_title(title)
-    return figure
+    return _finish(figure, ax, "x (m)", "y (m)", title)
 
 
 def bar_figure(labels: Sequence[str], values: Sequence[float], *, ylabel: str, title: str = "") -> Figure:
@@ -110,8 +86,17 @@ def bar_figure(labels: Sequence[str], values: Sequence[float], *, ylabel: str, t
     ax = figure.subplots()
     ax.bar(range(len(values)), values)
     ax.set_xticks(range(len(values)), labels, rotation=45, ha="right", fontsize=8)
+    return _finish(figure, ax, None, ylabel, title, legend=False)
+
+
+def _finish(figure: Figure, ax, xlabel: str | None, ylabel: str, title: str, legend: bool = True) -> Figure:
+    """Labels, a light grid (minor lines too on log axes), the legend and the title."""
+    if xlabel:
+        ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
-    ax.grid(True, axis="y", alpha=0.3)
+    ax.grid(True, which="both", alpha=0.3)
+    if legend:
+        ax.legend(fontsize=8)
     if title:
         ax.set_title(title)
     return figure
