@@ -350,3 +350,315 @@ def _model(R, scale, perm, na, nb, nk, dt, rows):
     return ArxModel(na=na, nb=nb, nk=nk, dt=float(dt), a=np.r_[1.0, theta[:na]], b=theta[na:].copy(),
                     loss=sse / rows, noise_variance=variance, covariance=cov, rows=rows,
                     rank_margin=_rank_margin(R[: p + 1, : p + 1]))
+
+
+# --- Multi-output ARX -------------------------------------------------------------------------
+#
+# The model is MATLAB's arx with matrix orders na = nb = n*ones(ny, .), nk = nk*ones(ny, nu):
+#
+#     y(t) + A1 y(t-1) + ... + A_na y(t-na) = B1 u(t-nk) + ... + B_nb u(t-nk-nb+1) + e(t)
+#
+# with y of ny outputs, u of nu inputs, A_i ny x ny and B_j ny x nu full matrices. Every
+# output's equation has the same regressor (all past outputs and inputs), so the ny
+# least-squares problems share one matrix: one QR of [Phi Y1 .. Yny] solves them all, the
+# triangular block of Y holding the residual cross-products. The order sweep orders the columns
+# by lag (-y(t-1), u(t-nk), -y(t-2), ...: ny + nu columns per lag) and reuses the SISO sweep's
+# prefix argument and row updating. Several experiments are stacked row-wise, each supplying
+# the rows whose regressors it measured.
+
+__all__ += ["MimoArxModel", "MimoArxSweep", "arx_mimo", "arx_mimo_sweep"]
+
+
+@dataclass(frozen=True, eq=False)
+class MimoArxModel:
+    """One multi-output ARX fit.
+
+    Attributes
+    ----------
+    na, nb, nk : int
+        Orders and input delay (samples), common to all channels.
+    dt : float
+        Sample time (s).
+    a : ndarray, shape (na + 1, ny, ny)
+        A(q) = I + A1 q^-1 + ...; ``a[0]`` is the identity.
+    b : ndarray, shape (nb, ny, nu)
+        B(q) = q^-nk (B1 + B2 q^-1 + ...), ``b[0]`` = B1.
+    loss : ndarray, shape (ny,)
+        Mean squared residual of each output's equation over the fitted rows.
+    noise_covariance : ndarray, shape (ny, ny)
+        Residual cross-products / (rows - parameters per output), the unbiased estimate of cov(e).
+    covariance : ndarray, shape (ny, p, p)
+        Per output i, noise_covariance[i, i] (Phi^T Phi)^-1 with p = na ny + nb nu parameters
+        ordered as :attr:`parameters`.
+    rows : int
+        Regression rows used (all experiments).
+    rank_margin : float
+        Smallest R diagonal of the equilibrated regressor relative to the largest (> 1e-10).
+    """
+
+    na: int
+    nb: int
+    nk: int
+    dt: float
+    a: np.ndarray
+    b: np.ndarray
+    loss: np.ndarray
+    noise_covariance: np.ndarray
+    covariance: np.ndarray
+    rows: int
+    rank_margin: float
+
+    @property
+    def order(self) -> tuple[int, int, int]:
+        return (self.na, self.nb, self.nk)
+
+    @property
+    def outputs(self) -> int:
+        return int(self.a.shape[1])
+
+    @property
+    def inputs(self) -> int:
+        return int(self.b.shape[2])
+
+    @property
+    def parameters(self) -> np.ndarray:
+        """Theta, shape (p, ny): column i holds output i's (A1[i, :], .., A_na[i, :], B1[i, :], .., B_nb[i, :])."""
+        rows = [self.a[k] for k in range(1, self.na + 1)] + [self.b[j] for j in range(self.nb)]
+        return np.concatenate(rows, axis=1).T
+
+    @functools.cached_property
+    def model(self) -> control.StateSpace:
+        """A(q)^-1 B(q) as a discrete StateSpace in block observer form, ny * max(na, nb + nk - 1) states."""
+        return _mfd_statespace(self.a, self.b, self.nk, self.dt)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"na": self.na, "nb": self.nb, "nk": self.nk, "dt": self.dt, "a": self.a.tolist(),
+                "b": self.b.tolist(), "loss": self.loss.tolist(), "noise_covariance": self.noise_covariance.tolist(),
+                "covariance": self.covariance.tolist(), "rows": self.rows, "rank_margin": self.rank_margin}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "MimoArxModel":
+        arrays = {k: np.asarray(data[k], float) for k in ("a", "b", "loss", "noise_covariance", "covariance")}
+        return cls(**{**dict(data), **arrays})
+
+
+@dataclass(frozen=True, eq=False)
+class MimoArxSweep:
+    """Multi-output models of every order of a sweep (``na = nb = n``, common ``nk``)."""
+
+    orders: tuple
+    models: tuple
+
+    def __getitem__(self, order: int) -> MimoArxModel:
+        if order not in self.orders:
+            raise ConfigError(f"order {order} is not in the sweep; it holds {self.orders[0]}..{self.orders[-1]}")
+        return self.models[self.orders.index(order)]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"orders": list(self.orders), "models": [m.to_dict() for m in self.models]}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "MimoArxSweep":
+        return cls(tuple(data["orders"]), tuple(MimoArxModel.from_dict(m) for m in data["models"]))
+
+
+def arx_mimo(y, u, na: int, nb: int, nk: int = 1, *, dt: float = 1.0, name: str = "data",
+             labels: tuple[str, str] = ("y", "u")) -> MimoArxModel:
+    """Fit one multi-output ARX model by one QR (MATLAB ``arx`` with matrix orders).
+
+    Parameters
+    ----------
+    y : array_like, shape (N, ny), or a list of such arrays (one per experiment)
+        Outputs.
+    u : array_like, shape (N, nu), or a list matching ``y``
+        Inputs.
+    na, nb, nk : int
+        ``na >= 0``, ``nb >= 1``, ``nk >= 0``, common to every output and input.
+    dt : float
+        Sample time of the model.
+    name, labels : str
+        Experiment name and column kinds used in error messages (columns are ``y1``, ``u2``, ...).
+
+    Returns
+    -------
+    MimoArxModel
+    """
+    experiments = _check_mimo_signals(y, u, name, labels, dt)
+    for label, value, low in (("na", na, 0), ("nb", nb, 1), ("nk", nk, 0)):
+        if not isinstance(value, (int, np.integer)) or value < low:
+            raise ConfigError(f"'{label}': {value!r}; expected an integer >= {low}")
+    ny, nu = experiments[0][0].shape[1], experiments[0][1].shape[1]
+    t0 = max(na, nb + nk - 1)
+    p = na * ny + nb * nu
+    _check_mimo_rows(experiments, t0, p, name, f"na={na}, nb={nb}, nk={nk}")
+    columns = [np.concatenate([-_lag(ye[:, i], k, t0) for ye, _ in experiments])
+               for k in range(1, na + 1) for i in range(ny)]
+    columns += [np.concatenate([_lag(ue[:, i], nk + j, t0) for _, ue in experiments])
+                for j in range(nb) for i in range(nu)]
+    columns += [np.concatenate([ye[t0:, i] for ye, _ in experiments]) for i in range(ny)]
+    R, scale = _triangular_factor(columns)
+    _check_rank(R[: p + 1, : p + 1], [f"order na={na}, nb={nb}, nk={nk}"], name, labels)
+    rows = sum(ye.shape[0] - t0 for ye, _ in experiments)
+    return _mimo_model(R, scale, np.arange(p), na, nb, nk, ny, nu, dt, rows)
+
+
+def arx_mimo_sweep(y, u, orders=range(1, 9), nk: int = 1, *, dt: float = 1.0, name: str = "data",
+                   labels: tuple[str, str] = ("y", "u")) -> MimoArxSweep:
+    """Multi-output ARX models with ``na = nb = n`` for every n in ``orders``, from one QR.
+
+    Each model equals :func:`arx_mimo` ``(y, u, n, n, nk)`` (same rows, same least squares);
+    the rows common to all orders are factored once, each order's extra early rows appended to
+    its leading block as in :func:`arx_sweep`.
+
+    Parameters
+    ----------
+    y, u : array_like, shape (N, ny) and (N, nu), or lists of them (one per experiment)
+    orders : str, int or iterable of int
+        See :func:`order_range`.
+    nk : int
+        Input delay, ``>= 1``.
+
+    Returns
+    -------
+    MimoArxSweep
+    """
+    experiments = _check_mimo_signals(y, u, name, labels, dt)
+    orders = order_range(orders)
+    if not isinstance(nk, (int, np.integer)) or nk < 1:
+        raise ConfigError(f"'nk': {nk!r}; expected an integer >= 1 for a sweep")
+    ny, nu = experiments[0][0].shape[1], experiments[0][1].shape[1]
+    top = orders[-1]
+    first_row = {n: n + nk - 1 for n in orders}
+    _check_mimo_rows(experiments, first_row[top], top * (ny + nu), name, f"na=nb={top}, nk={nk}")
+    common = first_row[top]
+    columns = _lagged_blocks(experiments, top, nk, common)
+    columns += [np.concatenate([ye[common:, i] for ye, _ in experiments]) for i in range(ny)]
+    R, scale = _triangular_factor(columns)
+    factors = {n: _mimo_order_factor(R, scale, experiments, n, nk, first_row[n], common, ny, nu) for n in orders}
+    _check_rank_sweep({n: (F[: n * (ny + nu) + 1, : n * (ny + nu) + 1], s) for n, (F, s) in factors.items()},
+                      name, labels)
+    models = []
+    for n in orders:
+        rows = sum(ye.shape[0] - first_row[n] for ye, _ in experiments)
+        models.append(_mimo_model(*factors[n], _mimo_deinterleave(n, ny, nu), n, n, nk, ny, nu, dt, rows))
+    return MimoArxSweep(orders, tuple(models))
+
+
+def _check_mimo_signals(y, u, name, labels, dt):
+    """[(y (N, ny), u (N, nu)), ...] per experiment, checked through the SISO validator column by column."""
+    ys, us = (list(v) if isinstance(v, (list, tuple)) else [v] for v in (y, u))
+    if len(ys) != len(us) or not ys:
+        raise DataError(f"experiment '{name}': {len(ys)} output and {len(us)} input experiments; expected "
+                        "equal, non-zero counts")
+    experiments = []
+    for e, (ye, ue) in enumerate(zip(ys, us)):
+        where = name if len(ys) == 1 else f"{name}[{e + 1}]"
+        ye, ue = (np.asarray(v, dtype=float) for v in (ye, ue))
+        ye, ue = (v[:, None] if v.ndim == 1 else v for v in (ye, ue))
+        if ye.ndim != 2 or ue.ndim != 2:
+            raise DataError(f"experiment '{where}': '{labels[0]}' and '{labels[1]}' must be (samples, channels), "
+                            f"got shapes {ye.shape}, {ue.shape}")
+        if experiments and (ye.shape[1], ue.shape[1]) != (experiments[0][0].shape[1], experiments[0][1].shape[1]):
+            raise DataError(f"experiment '{where}': {ye.shape[1]} outputs and {ue.shape[1]} inputs; expected the "
+                            f"first experiment's {experiments[0][0].shape[1]} and {experiments[0][1].shape[1]}")
+        for i in range(ye.shape[1]):
+            for j in range(ue.shape[1]):
+                _check_signals(ye[:, i], ue[:, j], where, (f"{labels[0]}{i + 1}", f"{labels[1]}{j + 1}"), dt)
+        experiments.append((ye, ue))
+    return experiments
+
+
+def _check_mimo_rows(experiments, t0, n_params, name, orders):
+    rows = sum(max(ye.shape[0] - t0, 0) for ye, _ in experiments)
+    if rows <= n_params:
+        samples = sum(ye.shape[0] for ye, _ in experiments)
+        raise DataError(f"experiment '{name}': {samples} samples give {rows} regression rows for {orders}, not more "
+                        f"than its {n_params} parameters per output; expected more samples")
+    short = [e + 1 for e, (ye, _) in enumerate(experiments) if ye.shape[0] <= t0]
+    if short:
+        raise DataError(f"experiment '{name}': experiment(s) {', '.join(map(str, short))} have no more than {t0} "
+                        f"samples, fewer than the lags of {orders}; expected longer experiments")
+
+
+def _lagged_blocks(experiments, n, nk, t0):
+    """Columns -y(t-1) (ny), u(t-nk) (nu), -y(t-2), ... for the rows t0 .. N-1 of each experiment."""
+    columns = []
+    for lag in range(1, n + 1):
+        for kind, sign, shift in (("y", -1.0, lag), ("u", 1.0, nk + lag - 1)):
+            width = experiments[0][0 if kind == "y" else 1].shape[1]
+            for i in range(width):
+                parts = []
+                for ye, ue in experiments:
+                    x = (ye if kind == "y" else ue)[:, i]
+                    parts.append(sign * x[t0 - shift: x.size - shift])
+                columns.append(np.concatenate(parts))
+    return columns
+
+
+def _mimo_deinterleave(n, ny, nu):
+    """Positions of (A1 .. An, B1 .. Bn) columns among the lag-ordered ones (-y1, u1, -y2, u2, ...)."""
+    width = ny + nu
+    a = [lag * width + i for lag in range(n) for i in range(ny)]
+    b = [lag * width + ny + i for lag in range(n) for i in range(nu)]
+    return np.asarray(a + b)
+
+
+def _mimo_order_factor(R, scale, experiments, n, nk, t0, common, ny, nu):
+    """Triangular factor of order n's own rows: the leading block, its Y block, and its extra early rows."""
+    p, P = n * (ny + nu), R.shape[1] - ny
+    block = np.zeros((p + ny, p + ny))
+    block[:p, :p] = R[:p, :p]
+    block[:p, p:] = R[:p, P:]
+    # rows p.. of the Y columns hold the residual of Y on the first p regressors; keep their triangle
+    block[p:, p:] = np.linalg.qr(R[p:, P:], mode="r")
+    sub_scale = np.r_[scale[:p], scale[P:]]
+    if t0 < common:
+        extra = _lagged_blocks([(ye[:common], ue[:common]) for ye, ue in experiments], n, nk, t0)
+        extra += [np.concatenate([ye[t0:common, i] for ye, _ in experiments]) for i in range(ny)]
+        stacked = np.asfortranarray(np.vstack([block, np.column_stack(extra) / sub_scale]))
+        qr, _, _, _ = scipy.linalg.lapack.dgeqrf(stacked, overwrite_a=True)
+        block = np.triu(qr[: p + ny, : p + ny])
+    return block, sub_scale
+
+
+def _mimo_model(R, scale, perm, na, nb, nk, ny, nu, dt, rows):
+    p = na * ny + nb * nu
+    Rp = np.asfortranarray(R[:p, :p])
+    theta_scaled, _ = scipy.linalg.lapack.dtrtrs(Rp, np.asfortranarray(R[:p, p: p + ny]))
+    theta = theta_scaled * scale[p: p + ny][None, :] / scale[:p, None]
+    residual = R[p: p + ny, p: p + ny] * scale[p: p + ny][None, :]
+    sse = residual.T @ residual
+    Rinv, _ = scipy.linalg.lapack.dtrtri(Rp)
+    information = (Rinv @ Rinv.T) / np.outer(scale[:p], scale[:p])
+    theta, information = theta[perm], information[np.ix_(perm, perm)]
+    noise = sse / (rows - p)
+    a = np.concatenate([np.eye(ny)[None], theta[: na * ny].T.reshape(ny, na, ny).transpose(1, 0, 2)])
+    b = theta[na * ny:].T.reshape(ny, nb, nu).transpose(1, 0, 2).copy()
+    return MimoArxModel(na=na, nb=nb, nk=nk, dt=float(dt), a=a, b=b, loss=np.diag(sse) / rows,
+                        noise_covariance=noise, covariance=np.diag(noise)[:, None, None] * information[None],
+                        rows=rows, rank_margin=_rank_margin(R[: p + 1, : p + 1]))
+
+
+def _mfd_statespace(a, b, nk, dt) -> control.StateSpace:
+    """Block observer form of y = A(q)^-1 q^-nk B(q) u: x_k(t+1) = -A_k y(t) + x_{k+1}(t) + Bbar_k u(t)."""
+    na, ny = a.shape[0] - 1, a.shape[1]
+    nb, nu = b.shape[0], b.shape[2]
+    m = max(na, nb + nk - 1)
+    abar = np.zeros((m + 1, ny, ny))
+    abar[: na + 1] = a
+    bbar = np.zeros((m + 1, ny, nu))
+    bbar[nk: nk + nb] = b
+    D = bbar[0]
+    if m == 0:
+        return control.ss(np.zeros((0, 0)), np.zeros((0, nu)), np.zeros((ny, 0)), D, dt)
+    A = np.zeros((m * ny, m * ny))
+    B = np.zeros((m * ny, nu))
+    for k in range(1, m + 1):
+        rows = slice((k - 1) * ny, k * ny)
+        A[rows, :ny] = -abar[k]
+        if k < m:
+            A[rows, k * ny: (k + 1) * ny] = np.eye(ny)
+        B[rows] = bbar[k] - abar[k] @ D
+    C = np.zeros((ny, m * ny))
+    C[:, :ny] = np.eye(ny)
+    return control.ss(A, B, C, D, dt)
