@@ -20,6 +20,8 @@ from .adaptive import (
     parameter_bound,
 )
 from .records import merge_arrays, read_adaptive, read_trials, split_arrays
+from .linearize import CIRCLE_CENTER, circle_midpoint, equilibrium_command, linearize
+from .arm_rig import ARM_PD, arm_plant, arm_rig
 
 __all__ = [
     "HOLDS",
@@ -84,3 +86,6 @@ __all__ = [
     "read_trials",
     "read_adaptive",
 ]
+
+# The arm as a virtual rig and its linearization (issue 14)
+__all__ += ["CIRCLE_CENTER", "circle_midpoint", "equilibrium_command", "linearize", "ARM_PD", "arm_plant", "arm_rig"]
