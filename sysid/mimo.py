@@ -29,7 +29,7 @@ input meant for it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any, Mapping
 
 import control
@@ -483,7 +483,7 @@ class MimoIdentification:
     def to_dict(self) -> dict[str, Any]:
         return {"system": encode_system(self.plant), "plant_discrete": encode_system(self.plant_discrete),
                 "closed_loop": encode_system(self.closed_loop), "order": self.order,
-                "table": [vars(row) for row in self.rows], "arx": self.arx.to_dict(),
+                "table": [asdict(row) for row in self.rows], "arx": self.arx.to_dict(),
                 "validation": self.validation.to_dict(), "controller": self.controller,
                 "records": {"estimation": self.estimation, "validation": self.validation_record}}
 

@@ -42,6 +42,7 @@ from ilcbase.errors import ConfigError, ModelError
 
 from .controller import PDController
 from .excitation import square_wave, varying_square_wave
+from .mimo import controller_system
 from .mimo_record import MimoRecord
 from .record import UNITS
 
@@ -204,8 +205,6 @@ class NonlinearRig:
 
     def controller(self) -> control.StateSpace:
         """The digital controller as the DSP runs it: discrete at ``dt``, from error to command."""
-        from .mimo import controller_system
-
         return controller_system(self.controllers, self.dt)
 
     def controller_record(self) -> Any:
@@ -307,9 +306,9 @@ class NonlinearRig:
         amplitudes = np.broadcast_to(np.asarray(amplitude, float), (self.channels,))
         if amplitudes.shape != (self.channels,) or not np.all((amplitudes > 0) & np.isfinite(amplitudes)):
             raise ConfigError(f"'amplitude': {amplitude!r}; expected one positive value or {self.channels}")
-        r = np.tile(self.plant.y0, (int(round(duration / self.dt)), 1)) if duration > 0 else None
-        if r is None or r.shape[0] < 2:
+        if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration / self.dt >= 1.5):
             raise ConfigError(f"'duration': {duration!r} s at dt {self.dt} s; expected at least 2 samples")
+        r = np.tile(self.plant.y0, (int(round(duration / self.dt)), 1))
         detail = {}
         for rank, j in enumerate(active):
             a = float(amplitudes[j - 1])
