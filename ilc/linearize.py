@@ -104,9 +104,10 @@ def _jacobian(f, z0: np.ndarray, what: str) -> np.ndarray:
             e[j] = step
             out[:, j] = (np.asarray(f(z0 + e), float) - np.asarray(f(z0 - e), float)) / (2.0 * step)
     scale = max(float(np.max(np.abs(J))), 1e-300)
-    if np.max(np.abs(J - J2)) > _JACOBIAN_RTOL * scale:
-        raise ModelError(f"linearize: the {what} Jacobian changes with the difference step by "
-                         f"{np.max(np.abs(J - J2)) / scale:.1e} relative; the model is not smooth at the operating point")
+    change = float(np.max(np.abs(J - J2))) / scale
+    if change > _JACOBIAN_RTOL:
+        raise ModelError(f"linearize: the {what} Jacobian changes with the difference step by {change:.1e} "
+                         "relative; the model is not smooth at the operating point")
     return J
 
 

@@ -11,6 +11,7 @@ from ilc.actuated_arm import ActuatedArm
 from ilc.arm_rig import ARM_PD, arm_plant, arm_rig
 from ilc.dynamics import ArmParameters
 from ilc.linearize import circle_midpoint, linearize
+from ilcbase.errors import ConfigError
 from ilcbase.lti import freqresp
 from sysid.mimo import controller_system, coupling, identify_mimo
 
@@ -139,3 +140,8 @@ def test_default_pd_loops_are_the_documented_ones():
     for pole in expected:  # the module docstring and data/README.md quote them to 0.1 rad/s
         assert np.min(np.abs(s - pole)) < 0.01
     assert np.min(-s.real / np.abs(s)) > 0.58
+
+
+def test_arm_plant_needs_an_actuated_arm():
+    with pytest.raises(ConfigError, match=r"'model': ArmParameters; expected an ActuatedArm"):
+        arm_plant(ArmParameters.default())

@@ -145,3 +145,15 @@ def test_dependent_inputs_are_rank_deficient(data):
     twin = np.column_stack([u[:, 0], 2.0 * u[:, 0]])
     with pytest.raises(DataError, match=r"rank deficient"):
         arx_mimo(y, twin, 1, 2, 1, name="arm")
+
+
+def test_order_and_experiment_errors(data):
+    y, u = data
+    with pytest.raises(ConfigError, match=r"'na': -1; expected an integer >= 0"):
+        arx_mimo(y, u, -1, 1)
+    with pytest.raises(DataError, match=r"experiment 'arm': 2 output and 1 input experiments"):
+        arx_mimo([y, y], [u], 1, 1, name="arm")
+    with pytest.raises(DataError, match=r"experiment\(s\) 2 have no more than 3 samples"):
+        arx_mimo_sweep([y, y[:3]], [u, u[:3]], "1:3", name="arm")
+    with pytest.raises(DataError, match=r"must be \(samples, channels\), got shapes \(2, 400, 2\)"):
+        arx_mimo(y.reshape(2, 400, 2), u, 1, 1)

@@ -177,3 +177,38 @@ def test_coupling_errors():
         coupling(G_C[:, 0])
     with pytest.raises(ModelError, match=r"a diagonal element has zero gain"):
         coupling(control.ss([], [], [], [[0.0, 1.0], [1.0, 0.0]]), [1.0])
+
+
+def test_controller_system_and_sidecar_errors(records):
+    est, _ = records
+    with pytest.raises(ConfigError, match=r"'dt': 0; expected a positive sample time"):
+        controller_system(PDS, 0)
+    with pytest.raises(ModelError, match=r"'controller': discrete with dt = 0.01 s; expected dt = 0.004 s"):
+        controller_system(control.ss([], [], [], np.eye(2), 0.01), DT)
+    with pytest.raises(ConfigError, match=r"'controller': expected PDController objects"):
+        controller_system(["pd"], DT)
+    continuous = control.ss(-np.eye(2), np.eye(2), np.eye(2), np.eye(2))
+    assert controller_system(continuous, DT).dt == DT  # Tustin
+    bare = type(est).from_dict({**est.to_dict(), "metadata": {}})
+    with pytest.raises(ConfigError, match=r"experiment 'est': its sidecar has no field 'controller'"):
+        record_controllers(bare)
+    lti = type(est).from_dict({**est.to_dict(), "metadata": {"controller": {"type": "lti", "system": {
+        "form": "ss", "nstates": 0, "ninputs": 2, "noutputs": 2, "A": [], "B": [], "C": [], "D": np.eye(2).tolist(),
+        "dt": DT}}}})
+    assert record_controllers(lti).nstates == 0
+
+
+def test_identification_needs_square_records(records):
+    est, val = records
+    narrow = type(est)(est.t, est.r, est.u[:, :1], est.y, est.dt, est.metadata, "narrow")
+    with pytest.raises(ModelError, match=r"experiment 'narrow': 2 outputs but 1 commands"):
+        identify_mimo(narrow, val, "1:2")
+    with pytest.raises(ModelError, match=r"'G': 2 outputs x 2 inputs; record 'narrow' has 2 outputs and 1 commands"):
+        setpoint_following_mimo(G_C, narrow)
+    with pytest.raises(ModelError, match=r"'G': sample time 0.01 s; expected continuous or the record's dt"):
+        setpoint_following_mimo(control.c2d(G_C, 0.01), val)
+
+
+def test_coupling_of_a_singular_plant():
+    with pytest.raises(ModelError, match=r"singular at some frequency"):
+        coupling(control.ss([], [], [], [[1.0, 1.0], [1.0, 1.0]]), [1.0])

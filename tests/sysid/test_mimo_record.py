@@ -81,8 +81,8 @@ def test_channel_is_a_siso_record_with_its_own_controller():
 
 def test_missing_channel_column(tmp_path):
     path = _write_csv(tmp_path / "arm.csv", "t,r1,r2,u1,u3,y1", ["0,1,2,3,4,5"])
-    with pytest.raises(DataError, match=r"experiment 'arm.csv': no column 'u2', 'y2'; the header has t, r1, r2, u1, u3, "
-                                        r"y1; expected columns t, r1..rp, u1..um, y1..yp"):
+    with pytest.raises(DataError, match=r"experiment 'arm.csv': no column 'u2', 'y2'; the header has t, r1, r2, u1, "
+                                        r"u3, y1; expected columns t, r1..rp, u1..um, y1..yp"):
         read_mimo_record(path)
 
 
@@ -137,3 +137,11 @@ def test_bad_operating_point_is_named():
 def test_dt_must_match_the_time_column():
     with pytest.raises(DataError, match=r"dt 0.002 does not match the time column's step 0.004"):
         MimoRecord(np.arange(5) * 0.004, np.zeros((5, 1)), np.zeros((5, 1)), np.zeros((5, 1)), 0.002)
+
+
+def test_empty_file_and_bad_shapes(tmp_path):
+    (tmp_path / "arm.csv").write_text("")
+    with pytest.raises(DataError, match=r"experiment 'arm.csv': empty file"):
+        read_mimo_record(tmp_path / "arm.csv")
+    with pytest.raises(DataError, match=r"experiment 'x': 'u' has shape \(5, 2, 1\); expected \(samples, channels\)"):
+        MimoRecord(np.arange(5.0), np.zeros((5, 1)), np.zeros((5, 2, 1)), np.zeros((5, 1)), 1.0, name="x")

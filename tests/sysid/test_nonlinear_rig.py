@@ -169,3 +169,28 @@ def test_errors_name_the_argument():
     with pytest.raises(ConfigError, match=r"settling_time: output 1 has not settled within hold = 0.05 s"):
         rig.settling_time(1, hold=0.05)
     assert math.isinf(rig.saturation) and rig.settings()["saturation"] is None
+
+
+def test_plant_and_rig_validation():
+    f, h = (lambda x, u: np.zeros(2)), (lambda x: [x[0]])
+    with pytest.raises(ConfigError, match=r"plant 'nstates': 0; expected a whole number >= 1"):
+        NonlinearPlant(f, h, 0, 1, 1)
+    with pytest.raises(ConfigError, match=r"'dynamics' and 'output' must be callables"):
+        NonlinearPlant(None, h, 2, 1, 1)
+    with pytest.raises(ConfigError, match=r"plant 'stepper': expected a callable"):
+        NonlinearPlant(f, h, 2, 1, 1, stepper=3)
+    with pytest.raises(ModelError, match=r"f\(x0, u0\) has 2 entries and h\(x0\) 1; expected 3 states and 1 outputs"):
+        NonlinearPlant(f, h, 3, 1, 1)
+    plant = _linear_plant(A1, B1, [[1.0, 0.0]])
+    with pytest.raises(ConfigError, match=r"'plant': str; expected a NonlinearPlant"):
+        NonlinearRig("arm", [PD])
+    with pytest.raises(ConfigError, match=r"rig 'substeps': 0; expected a whole number >= 1"):
+        NonlinearRig(plant, [PD], substeps=0)
+    with pytest.raises(ConfigError, match=r"rig: dt 0.0 and saturation"):
+        NonlinearRig(plant, [PD], dt=0.0)
+    with pytest.raises(ModelError, match=r"'controllers': 1 outputs x 2 inputs; expected 1 x 1"):
+        NonlinearRig(plant, control.ss([], [], [], [[1.0, 1.0]], 0.004))
+    with pytest.raises(ConfigError, match=r"'controllers': expected PDController objects"):
+        NonlinearRig(plant, ["pd"])
+    with pytest.raises(ConfigError, match=r"'duration': 0.004 s at dt 0.004 s; expected at least 2 samples"):
+        NonlinearRig(plant, [PD]).setpoint("square", 0.004)
