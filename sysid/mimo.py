@@ -273,18 +273,20 @@ class MimoSetpointFollowing:
                    *(np.asarray(data[k], float) for k in ("y", "r")), float(data["dt"]))
 
 
-def setpoint_following_mimo(G, record: MimoRecord, controller=None) -> MimoSetpointFollowing:
-    """Simulate the loop of plant ``G`` and the digital controller on ``record``'s set-points.
+def setpoint_following_mimo(G, controller, record: MimoRecord) -> MimoSetpointFollowing:
+    """Simulate the loop of plant ``G`` and the digital controller on ``record``'s set-points
+    (the arguments of :func:`~sysid.validation.setpoint_following`, matrix-valued).
 
     Parameters
     ----------
     G : StateSpace or TransferFunction
         The plant, p outputs x m inputs: continuous (sampled here by ZOH) or discrete at the
         record's dt.
+    controller : sequence of PDController, system, or None
+        As :func:`controller_system`; None takes the one in the record's sidecar
+        (:func:`record_controllers`).
     record : MimoRecord
         The loop starts at rest at the record's operating point and follows its set-points.
-    controller : sequence of PDController or system, optional
-        Default: the one in the record's sidecar (:func:`record_controllers`).
 
     Returns
     -------
@@ -554,7 +556,7 @@ def _one_order(model: MimoArxModel, C, controller, estimation: MimoRecord, valid
     plant = d2c(plant_d, "zoh", negative_real="pair")
     follow, est_fit = None, None
     if is_stable(T):
-        follow = setpoint_following_mimo(plant, validation, controller)
+        follow = setpoint_following_mimo(plant, controller, validation)
         y0, _ = estimation.operating_point()
         yhat = _simulate(T, estimation.r - y0)
         est_fit = [fit_percent(estimation.y[:, i] - y0[i], yhat[:, i]) for i in range(estimation.outputs)]

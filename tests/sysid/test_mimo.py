@@ -121,12 +121,12 @@ def records():
 
 def test_setpoint_following_of_the_truth_fits_every_output(records):
     _, val = records
-    follow = setpoint_following_mimo(G_C, val)
+    follow = setpoint_following_mimo(G_C, None, val)
     # the rig steps the truth by exact ZOH: only rounding separates the two simulations
     np.testing.assert_allclose(follow.fit, 100.0, atol=1e-8)
     assert follow.yhat.shape == (val.n, 2) and follow.record == "val"
     np.testing.assert_allclose(follow.yhat[0], [10.0, -20.0])  # about the record's operating point
-    wrong = setpoint_following_mimo(control.ss(A_C, 1.3 * B_C, C_C, 0), val)
+    wrong = setpoint_following_mimo(control.ss(A_C, 1.3 * B_C, C_C, 0), PDS, val)
     assert np.all(wrong.fit < 99.0)
 
 
@@ -204,9 +204,9 @@ def test_identification_needs_square_records(records):
     with pytest.raises(ModelError, match=r"experiment 'narrow': 2 outputs but 1 commands"):
         identify_mimo(narrow, val, "1:2")
     with pytest.raises(ModelError, match=r"'G': 2 outputs x 2 inputs; record 'narrow' has 2 outputs and 1 commands"):
-        setpoint_following_mimo(G_C, narrow)
+        setpoint_following_mimo(G_C, None, narrow)
     with pytest.raises(ModelError, match=r"'G': sample time 0.01 s; expected continuous or the record's dt"):
-        setpoint_following_mimo(control.c2d(G_C, 0.01), val)
+        setpoint_following_mimo(control.c2d(G_C, 0.01), None, val)
 
 
 def test_coupling_of_a_singular_plant():
