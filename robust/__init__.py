@@ -8,10 +8,15 @@ from .blocks import BlockStructure, block_structure
 from .mussv import MussvResult, mussv, structured_singular_value
 from .hinf import HinfResult, check_hinf_assumptions, hinf_norm, hinf_synthesis, hinfsyn
 from .dfit import MagnitudeFit, fit_magnitude, fitmagfrd, iter_magnitude_fits
-from .export import DiscreteController, c2d, discretize, export_controller, read_export, read_mat
+from .bilinear import tustin, w_plane
+from .stability import check_stabilizing, closed_loop_poles
+from .sampled import DigitalLoop, sampled_loop, zoh
+from .export import (
+    DiscreteController, LearningLaw, c2d, discretize, export_controller, learning_law, read_checks, read_export,
+    read_learning, read_mat, sos_statespace,
+)
 from .coprime import CoprimeFactors, coprime_factors
 from .youla import generalized_plant, m1_interconnection, youla_controller, youla_parameter
-from .stability import check_stabilizing, closed_loop_poles
 from .performance import RobustPerformance, robust_performance
 from .reduce import ReductionResult, balanced_reduction, balred, hankel_singular_values
 from .dksyn import DKIteration, MusynResult, musyn
@@ -43,12 +48,23 @@ __all__ = [
     "fit_magnitude",
     "fitmagfrd",
     "iter_magnitude_fits",
+    # the digital loop: bilinear maps, ZOH, sampled-data analysis
+    "tustin",
+    "w_plane",
+    "zoh",
+    "DigitalLoop",
+    "sampled_loop",
     # export for a real-time target
     "DiscreteController",
+    "LearningLaw",
     "discretize",
     "c2d",
+    "learning_law",
+    "sos_statespace",
     "export_controller",
     "read_export",
+    "read_learning",
+    "read_checks",
     "read_mat",
     "CoprimeFactors",
     "coprime_factors",

@@ -1,4 +1,4 @@
-"""C code for a discrete SISO controller given as second-order sections.
+"""C code for a discrete SISO controller (and the learning law) given as second-order sections.
 
 One header and one source file, C99, no allocation and no library calls: the state is a
 fixed-size array in a struct the caller owns, and one call of ``<name>_step`` maps the
@@ -8,6 +8,10 @@ run in direct form II transposed, the recursion of ``scipy.signal.sosfilt``::
     y    = b0 x + w0
     w0   = b1 x - a1 y + w1
     w1   = b2 x - a2 y
+
+When a learning law is exported too, ``<name>_learn(v, u, v_next, n)`` computes
+V_{k+1} = W1 (V_k + U_k) over a stored trial of n samples by the same recursion, from rest
+(``v_next`` may be ``v``: the update can run in place in the trial memory).
 
 Coefficients are printed with 17 significant digits, so they are the exact doubles.
 """
@@ -22,7 +26,7 @@ import numpy as np
 from ilcbase.artifacts import atomic_write
 from ilcbase.errors import ConfigError
 
-__all__ = ["write_c", "c_sources"]
+__all__ = ["write_c", "write_sources", "c_sources", "check_identifier"]
 
 _IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]{0,40}$")
 
@@ -46,8 +50,16 @@ void {name}_reset({name}_state *state);
 
 /* Advance the controller by one sample period: returns the output for this input. */
 double {name}_step({name}_state *state, double input);
-
+{learn_decl}
 #endif /* {guard} */
+"""
+
+_LEARN_DECL = """
+#define {upper}_LEARN_NSECTIONS {lsec}
+
+/* Learning law between trials, V_next = W1 (V + U) over a stored trial of n samples
+ * (W1 by Tustin, causal, from rest). v_next may be the same buffer as v. */
+void {name}_learn(const double *v, const double *u, double *v_next, long n);
 """
 
 _SOURCE = """\
@@ -82,29 +94,82 @@ double {name}_step({name}_state *state, double input)
     }}
     return x;
 }}
+{learn_def}"""
+
+_LEARN_DEF = """
+static const double {name}_learn_sos[{upper}_LEARN_NSECTIONS][6] = {{
+{learn_rows}
+}};
+
+void {name}_learn(const double *v, const double *u, double *v_next, long n)
+{{
+    double w[{upper}_LEARN_NSECTIONS][2] = {{{{0.0}}}};
+    long k;
+    int i;
+    for (k = 0; k < n; ++k) {{
+        double x = v[k] + u[k];
+        for (i = 0; i < {upper}_LEARN_NSECTIONS; ++i) {{
+            const double *c = {name}_learn_sos[i];
+            double y = c[0] * x + w[i][0];
+            w[i][0] = c[1] * x - c[4] * y + w[i][1];
+            w[i][1] = c[2] * x - c[5] * y;
+            x = y;
+        }}
+        v_next[k] = x;
+    }}
+}}
 """
 
 
+def check_identifier(name: str, option: str = "c_name") -> str:
+    """``name`` if it is a C identifier the generated code can use as a prefix, else raise."""
+    if not isinstance(name, str) or not _IDENTIFIER.match(name):
+        raise ConfigError(f"'{option}': expected a C identifier (letters, digits, _; not starting with a digit; "
+                          f"at most 41 characters), got {name!r}")
+    return name
+
+
 def c_sources(sos, dt: float, *, name: str = "ilc_controller", header: str | None = None,
-              note: str = "") -> tuple[str, str]:
-    """Text of the header and the source for the sections ``sos`` (scipy layout, a0 = 1)."""
-    if not _IDENTIFIER.match(name):
-        raise ConfigError(f"'c_name': expected a C identifier (letters, digits, _), got {name!r}")
-    sos = np.atleast_2d(np.asarray(sos, dtype=float))
-    if sos.ndim != 2 or sos.shape[1] != 6 or not np.allclose(sos[:, 3], 1.0, rtol=0, atol=0):
-        raise ConfigError("'sos': expected rows [b0, b1, b2, 1, a1, a2]")
-    rows = ",\n".join("    {" + ", ".join(f"{c:.17g}" for c in row) + "}" for row in sos)
+              note: str = "", learning=None) -> tuple[str, str]:
+    """Text of the header and the source for the sections ``sos`` (scipy layout, a0 = 1), with
+    the learning law's sections ``learning`` when given."""
+    check_identifier(name)
+    sos = _check_sos(sos, "sos")
     fields = {"name": name, "upper": name.upper(), "nsec": sos.shape[0], "dt": float(dt), "note": note,
-              "guard": f"{name.upper()}_H", "header": header or f"{name}.h", "rows": rows}
+              "guard": f"{name.upper()}_H", "header": header or f"{name}.h", "rows": _rows(sos),
+              "learn_decl": "", "learn_def": ""}
+    if learning is not None:
+        learning = _check_sos(learning, "learning")
+        fields.update(lsec=learning.shape[0], learn_rows=_rows(learning))
+        fields["learn_decl"] = _LEARN_DECL.format(**fields)
+        fields["learn_def"] = _LEARN_DEF.format(**fields)
     return _HEADER.format(**fields), _SOURCE.format(**fields)
 
 
-def write_c(prefix, sos, dt: float, *, name: str = "ilc_controller", note: str = "") -> dict[str, Path]:
+def write_sources(prefix, header: str, source: str) -> dict[str, Path]:
+    """Write prepared texts to ``prefix.h`` and ``prefix.c``; returns ``{"h": path, "c": path}``."""
+    prefix = Path(prefix)
+    paths = {"h": prefix.with_suffix(".h"), "c": prefix.with_suffix(".c")}
+    for key, text in (("h", header), ("c", source)):
+        with atomic_write(paths[key], "w") as handle:
+            handle.write(text)
+    return paths
+
+
+def write_c(prefix, sos, dt: float, *, name: str = "ilc_controller", note: str = "", learning=None) -> dict[str, Path]:
     """Write ``prefix.h`` and ``prefix.c``; returns ``{"h": path, "c": path}``."""
     prefix = Path(prefix)
-    header_path, source_path = prefix.with_suffix(".h"), prefix.with_suffix(".c")
-    header, source = c_sources(sos, dt, name=name, header=header_path.name, note=note)
-    for path, text in ((header_path, header), (source_path, source)):
-        with atomic_write(path, "w") as handle:
-            handle.write(text)
-    return {"h": header_path, "c": source_path}
+    header, source = c_sources(sos, dt, name=name, header=prefix.with_suffix(".h").name, note=note,
+                               learning=learning)
+    return write_sources(prefix, header, source)
+
+
+def _check_sos(sos, label) -> np.ndarray:
+    sos = np.atleast_2d(np.asarray(sos, dtype=float))
+    if sos.ndim != 2 or sos.shape[1] != 6 or not np.all(sos[:, 3] == 1.0) or not np.all(np.isfinite(sos)):
+        raise ConfigError(f"'{label}': expected finite rows [b0, b1, b2, 1, a1, a2]")
+    return sos
+
+
+def _rows(sos) -> str:
+    return ",\n".join("    {" + ", ".join(f"{c:.17g}" for c in row) + "}" for row in sos)

@@ -24,6 +24,18 @@ The iteration stops when the peak is below ``target``, when it stops decreasing,
 iteration cap, and returns the best iteration. Repeated-scalar blocks are scaled by
 diagonal D (a subset of the admissible full scalings) so that every fitted scaling is a
 scalar rational function; their mu bounds are still computed with full scalings.
+
+A discrete generalized plant (sample time T) is designed through the bilinear w-plane map
+(:mod:`robust.bilinear`): P_w(w) = P(z), z = (1 + wT/2)/(1 - wT/2), maps the unit circle onto
+the imaginary axis, e^{j omega T} <-> j nu with nu = (2/T) tan(omega T / 2), and the unit disc
+onto the left half-plane. The K-steps and D-fits run on P_w over the images nu of the
+design grid, so a fitted scaling is a function of w (D(z) is its Tustin image); the
+controller is mapped back by Tustin, K(z) = K_w(w), and every mu reported (design and check
+grids) is that of the discrete N = F_l(P, K) on the unit circle, frequencies in rad/s up to
+the Nyquist frequency pi/T. The map preserves H-infinity norms and stability, so this is the
+discrete H-infinity / mu problem itself, not an approximation of it; SLICOT's discrete
+H-infinity solver (SB10DD) would solve the same K-step but would need its own feasibility
+search and D-fits in z, a second copy of the machinery.
 """
 
 from __future__ import annotations
@@ -36,9 +48,10 @@ import numpy as np
 
 from ilcbase.artifacts import decode_array, decode_system, encode_array, encode_system
 from ilcbase.errors import AssumptionError, ConfigError, DesignError, ModelError
-from ilcbase.lti import as_statespace, freqresp, is_continuous
+from ilcbase.lti import as_statespace, freqresp, sample_time
 from ilcbase.progress import get_logger, progress
 
+from .bilinear import tustin, w_frequency, w_plane, z_frequency
 from .blocks import block_structure
 from .dfit import MagnitudeFit, iter_magnitude_fits
 from .hinf import hinf_synthesis
@@ -120,7 +133,8 @@ class MusynResult:
     Attributes
     ----------
     controller : StateSpace
-        K of the best iteration (lowest ``mu_peak`` on the design grid).
+        K of the best iteration (lowest ``mu_peak`` on the design grid); discrete, with the
+        sample time of P, for a discrete P.
     closed_loop : StateSpace
         N = F_l(P, K).
     blocks : list of [r, c]
@@ -143,7 +157,8 @@ class MusynResult:
         ``patience`` iterations), "max_iterations", or "K-step failed: ..." (keeps the best
         iteration so far).
     scalings : tuple of MagnitudeFit
-        Fitted scalings the best K-step used (empty for the first iteration).
+        Fitted scalings the best K-step used (empty for the first iteration); for a discrete
+        P, functions of the w-plane variable fitted on the images nu of ``omega``.
     target : float or None
     """
 
@@ -222,18 +237,21 @@ def musyn(
     Parameters
     ----------
     P : StateSpace or TransferFunction
-        Continuous generalized plant: inputs [w; u] (``sum r`` uncertainty/performance
-        inputs, then ``ncon`` controls), outputs [z; y] (``sum c``, then ``nmeas``).
+        Generalized plant, continuous or discrete (then designed through the w-plane, see
+        the module notes): inputs [w; u] (``sum r`` uncertainty/performance inputs, then
+        ``ncon`` controls), outputs [z; y] (``sum c``, then ``nmeas``).
     nmeas, ncon : int
         Numbers of measurements and controls.
     blocks : array_like
         Block structure in MATLAB's ``blk`` convention (see :mod:`robust.blocks`), the
         performance block last (usually a full block).
     omega : array_like
-        Design grid (rad/s): where the D-scalings are computed and fitted.
+        Design grid (rad/s): where the D-scalings are computed and fitted; below the Nyquist
+        frequency pi/T for a discrete P.
     omega_check : array_like, optional
         Dense grid on which the returned controller's mu is reported; default 4 times as many
-        points as the design grid (at least 500), log-spaced over its range.
+        points as the design grid (at least 500), log-spaced over its range. For a discrete
+        P it may end at the Nyquist frequency.
     max_iterations : int
         Cap on the number of K-steps.
     target : float, optional
@@ -254,18 +272,26 @@ def musyn(
     Returns
     -------
     MusynResult
+        For a discrete P: a discrete controller (sample time of P), mu on the unit circle.
     """
     P = as_statespace(P, "P")
-    structure, omega, omega_check = _check_problem(P, nmeas, ncon, blocks, omega, omega_check)
+    dt = sample_time(P)
+    structure, omega, omega_check = _check_problem(P, nmeas, ncon, blocks, omega, omega_check, dt)
     options = _check_options(max_iterations, target, stall_rtol, patience, dfit_order, max_dfit_order,
                              dfit_rtol, hinf_rtol)
-    loop = _Loop(P, nmeas, ncon, structure, omega, options, callback)
-    return loop.run(omega_check)
+    if not dt:
+        return _Loop(P, nmeas, ncon, structure, omega, options, callback).run(P, omega, omega_check)
+    loop = _Loop(w_plane(P, name="P"), nmeas, ncon, structure, w_frequency(omega, dt), options, callback,
+                 discrete=dt)
+    return loop.run(P, omega, omega_check)
 
 
-def _check_problem(P, nmeas, ncon, blocks, omega, omega_check):
-    if not is_continuous(P):
-        raise ModelError(f"'P': expected a continuous-time generalized plant, got dt={P.dt}")
+def _check_problem(P, nmeas, ncon, blocks, omega, omega_check, dt):
+    for name, value, what, total in (("nmeas", nmeas, "measurements (the last outputs of P)", P.noutputs),
+                                     ("ncon", ncon, "controls (the last inputs of P)", P.ninputs)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 1 <= value < total:
+            raise ConfigError(f"'{name}': expected the number of {what}, an integer from 1 to {total - 1} "
+                              f"(P has {P.noutputs} outputs x {P.ninputs} inputs), got {value!r}")
     structure = block_structure(blocks)
     nz, nw = structure.shape
     if (P.noutputs - nmeas, P.ninputs - ncon) != (nz, nw):
@@ -274,18 +300,26 @@ def _check_problem(P, nmeas, ncon, blocks, omega, omega_check):
             f"leaves {P.noutputs - nmeas} outputs x {P.ninputs - ncon} inputs for the uncertainty and "
             "performance channels; they must match"
         )
-    omega = _check_grid(omega, "omega")
+    nyquist = np.pi / dt if dt else np.inf
+    omega = _check_grid(omega, "omega", nyquist, strict=True)
     if omega_check is None:
         omega_check = np.logspace(np.log10(omega[0]), np.log10(omega[-1]), max(_CHECK_MIN, _CHECK_REFINE * omega.size))
-    return structure, omega, _check_grid(omega_check, "omega_check")
+    return structure, omega, _check_grid(omega_check, "omega_check", nyquist, strict=False)
 
 
-def _check_grid(omega, name) -> np.ndarray:
-    omega = np.asarray(omega, dtype=float)
+def _check_grid(omega, name, nyquist=np.inf, strict=True) -> np.ndarray:
+    try:
+        omega = np.asarray(omega, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(f"'{name}': expected an array of frequencies (rad/s), got {omega!r}") from None
     if omega.ndim != 1 or omega.size < 8 or not np.all(np.isfinite(omega)) or np.any(omega <= 0):
         raise ConfigError(f"'{name}': expected at least 8 finite positive frequencies (rad/s)")
     if np.any(np.diff(omega) <= 0):
         raise ConfigError(f"'{name}': expected strictly increasing frequencies")
+    if omega[-1] > nyquist or (strict and omega[-1] == nyquist):
+        bound = "below" if strict else "up to"
+        raise ConfigError(f"'{name}': a discrete plant has frequencies {bound} its Nyquist frequency "
+                          f"{nyquist:.6g} rad/s; the grid ends at {omega[-1]:.6g}")
     return omega
 
 
@@ -315,15 +349,20 @@ def _check_options(max_iterations, target, stall_rtol, patience, dfit_order, max
 class _Loop:
     """State of one D-K iteration run."""
 
-    def __init__(self, P, nmeas, ncon, structure, omega, options, callback):
+    def __init__(self, P, nmeas, ncon, structure, omega, options, callback, discrete=0.0):
         self.P, self.nmeas, self.ncon = P, nmeas, ncon
         self.structure, self.omega, self.opt, self.callback = structure, omega, options, callback
+        # For a discrete plant P and omega are the w-plane images; ``discrete`` is the sample
+        # time that maps controllers and frequencies back to the unit circle.
+        self.dt = discrete
         self.units = _scaling_units(structure)
         self.history: list[DKIteration] = []
         self.best = None
         self.warm = None   # the previous D-fits of every order, warm starts of the next
 
-    def run(self, omega_check) -> MusynResult:
+    def run(self, P_out, omega_out, omega_check) -> MusynResult:
+        """Iterate; the result is stated for ``P_out`` (P itself, or the discrete plant whose
+        w-plane image is P) on ``omega_out`` and ``omega_check``."""
         candidates, reason, stall = [_Candidate((), None)], "max_iterations", 0
         for index in progress(range(1, self.opt["max_iterations"] + 1), desc="D-K iteration", unit="iter"):
             start = time.perf_counter()
@@ -346,7 +385,7 @@ class _Loop:
             if reason:
                 break
             candidates = self._dstep(Nw, mu)
-        return self._result(omega_check, reason)
+        return self._result(P_out, omega_out, omega_check, reason)
 
     def _kstep_rtol(self) -> float:
         """Bisection tolerance: a hundredth of the last iteration's relative gain (a K-step need
@@ -421,7 +460,7 @@ class _Loop:
     def _record(self, index, hinf, mu, chosen, tried, start):
         it = DKIteration(
             index=index, gamma=hinf.gamma, scaled_norm=hinf.achieved_norm, mu_peak=mu.peak,
-            mu_peak_frequency=float(mu.peak_frequency),
+            mu_peak_frequency=self._frequency_out(mu.peak_frequency),
             d_orders=tuple(f.order for f in chosen.fits) or (0,) * (len(self.units) - 1),
             candidates=tried, fit_peak=chosen.peak, pointwise_peak=chosen.pointwise,
             fit_errors=tuple(f.max_log_error for f in chosen.fits),
@@ -433,14 +472,21 @@ class _Loop:
         if self.callback is not None:
             self.callback(it)
 
-    def _result(self, omega_check, reason) -> MusynResult:
+    def _frequency_out(self, nu) -> float:
+        return float(z_frequency(nu, self.dt)) if self.dt else float(nu)
+
+    def _result(self, P_out, omega_out, omega_check, reason) -> MusynResult:
         best = self.best
-        check = mussv(freqresp(best["N"], omega_check), self.structure.to_blk(), omega_check)
+        controller, N = best["hinf"].controller, best["N"]
+        if self.dt:
+            controller = tustin(controller, self.dt, name="K")
+            N = lft_lower(P_out, controller)
+        check = mussv(freqresp(N, omega_check), self.structure.to_blk(), omega_check)
         return MusynResult(
-            controller=best["hinf"].controller, closed_loop=best["N"], blocks=self.structure.to_blk(),
-            omega=self.omega, mu_upper=best["mu"].upper, omega_check=omega_check,
+            controller=controller, closed_loop=N, blocks=self.structure.to_blk(),
+            omega=omega_out, mu_upper=best["mu"].upper, omega_check=omega_check,
             mu_upper_check=check.upper, mu_lower_check=check.lower,
-            mu_peak=best["mu"].peak, mu_peak_frequency=float(best["mu"].peak_frequency),
+            mu_peak=best["mu"].peak, mu_peak_frequency=self._frequency_out(best["mu"].peak_frequency),
             mu_peak_check=check.peak, mu_peak_check_frequency=float(check.peak_frequency),
             scaled_norm=best["hinf"].achieved_norm, best_iteration=best["index"], history=tuple(self.history),
             stop_reason=reason, scalings=tuple(best["fits"]), target=self.opt["target"],

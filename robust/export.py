@@ -1,20 +1,33 @@
-"""Export of a continuous SISO controller for a real-time target.
+"""Export of a SISO controller for a real-time target, with the learning law beside it.
 
-The controller is discretized by the bilinear (Tustin) transform, optionally prewarped so
-that the discrete response equals the continuous one exactly at one frequency (Franklin,
-Powell & Workman, *Digital Control of Dynamic Systems*, 3rd ed., sec. 6.3.2):
+A continuous controller is discretized by the bilinear (Tustin) transform, optionally
+prewarped so that the discrete response equals the continuous one exactly at one frequency
+(Franklin, Powell & Workman, *Digital Control of Dynamic Systems*, 3rd ed., sec. 6.3.2):
 
     s = c (z - 1) / (z + 1),   c = 2 / T,  or  c = w_p / tan(w_p T / 2) with prewarp w_p.
 
-The discrete controller is kept as a state-space model, as second-order sections (the form
-to run: direct form II transposed, robust to coefficient rounding) and as a difference
-equation ``sum a_k u[n-k] = sum b_k e[n-k]`` (the form to read). Files: a JSON artifact
-(kind "export"), a MATLAB ``.mat`` file, and C code (:mod:`robust.ccode`). Every form is
-checked against the state-space model and the result stores the checks.
+A controller designed discrete (``design_rilc(..., dt=T)``) is exported as designed, at its own
+sample time only: a second discretization would no longer be the controller that was
+validated. The discrete controller is kept as a state-space model, as second-order sections
+(the form to run: direct form II transposed, robust to coefficient rounding) and as a
+difference equation ``sum a_k u[n-k] = sum b_k e[n-k]`` (the form to read).
+
+The learning law V_{k+1} = W1 (V_k + U_k) runs between trials on the stored trial. W1 is
+discretized by Tustin (plain, c = 2/T) and applied causally from rest, sample by sample over
+the trial buffer. Non-causal (zero-phase) filtering would be possible there, but it is not
+used: forward-backward filtering squares |W1| (above 1 for gains such as 4/(0.1 s + 1)) and
+removes its phase, so the trials would no longer converge to the limit (5.2) the design
+was judged by, and a digital design's robust performance curve |W1 S| + |W2 T| on the unit
+circle, which bounds the contraction |W1 S_G| of every admissible plant, is computed with
+exactly this Tustin W1. Files: a JSON artifact (kind "export"), a MATLAB ``.mat`` file, and C
+code (:mod:`robust.ccode`) with one step function for the controller and one trial
+function for the learning law. Every form is checked against the state-space model and
+the result stores the checks.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,18 +38,35 @@ import scipy.io
 import scipy.linalg
 import scipy.signal
 
-from ilcbase.artifacts import atomic_write, decode_array, decode_system, encode_array, encode_system, read_artifact, write_artifact
+from ilcbase.artifacts import (
+    atomic_write,
+    decode_array,
+    decode_system,
+    encode_array,
+    encode_system,
+    read_artifact,
+    write_artifact,
+)
 from ilcbase.errors import ArtifactError, ConfigError, DesignError, ModelError
-from ilcbase.lti import as_statespace, check_siso, freqresp, is_continuous
+from ilcbase.lti import as_statespace, check_siso, freqresp, is_continuous, sample_time
+from ilcbase.lti import poles as system_poles
 
 from . import ccode
+from .bilinear import tustin
+from .sampled import DigitalLoop
+from .weights import check_weight
 
 __all__ = [
     "DiscreteController",
+    "LearningLaw",
     "discretize",
     "c2d",
+    "learning_law",
+    "sos_statespace",
     "export_controller",
     "read_export",
+    "read_learning",
+    "read_checks",
     "read_mat",
     "FORMATS",
 ]
@@ -46,16 +76,18 @@ FORMATS = ("json", "mat", "c")
 # continuous one (Tustin's frequency warping grows towards Nyquist).
 _CHECK_BAND = 0.1
 _SOS_RTOL = 1e-8
+_CHECK_ARRAYS = ("omega", "sensitivity", "rp")
 
 
 @dataclass(frozen=True)
 class DiscreteController:
-    """A controller discretized for a sample time, in every form an implementation needs.
+    """A controller at a sample time, in every form an implementation needs.
 
     Attributes
     ----------
-    continuous : StateSpace
-        The continuous controller C(s) (input: tracking error, output: control signal).
+    continuous : StateSpace or None
+        The continuous controller C(s) (input: tracking error, output: control signal), or
+        None for a controller designed discrete.
     dt : float
         Sample time, s.
     prewarp : float or None
@@ -70,14 +102,17 @@ class DiscreteController:
     band : float
         Upper end (rad/s) of the band where ``max_deviation_db`` was measured: 0.1 x the
         Nyquist frequency ``pi / dt``.
-    max_deviation_db : float
-        ``max |20 log10 |C(e^{jwT})| - 20 log10 |C(jw)||`` over ``w <= band``.
+    max_deviation_db : float or None
+        ``max |20 log10 |C(e^{jwT})| - 20 log10 |C(jw)||`` over ``w <= band``; None for a
+        controller designed discrete (nothing continuous to deviate from).
     sos_mismatch : float
         Max difference between the SOS product and the state-space C(z) up to Nyquist,
         relative to the peak of |C(z)| (rounding level when the sections are right).
+    source : str
+        "tustin" (discretized here) or "discrete design" (exported as designed).
     """
 
-    continuous: control.StateSpace
+    continuous: control.StateSpace | None
     dt: float
     prewarp: float | None
     system: control.StateSpace
@@ -85,13 +120,19 @@ class DiscreteController:
     numerator: np.ndarray
     denominator: np.ndarray
     band: float
-    max_deviation_db: float
+    max_deviation_db: float | None
     sos_mismatch: float
+    source: str = "tustin"
 
     @property
     def transfer_function(self) -> control.TransferFunction:
         """C(z) as a transfer function in z (from the difference equation)."""
         return control.tf(self.numerator, self.denominator, self.dt)
+
+    @property
+    def implementation(self) -> control.StateSpace:
+        """The state space the C code runs: the sections' DF2T states (:func:`sos_statespace`)."""
+        return sos_statespace(self.sos, self.dt)
 
     def simulate(self, error) -> np.ndarray:
         """Controller output for an input sequence from zero state, by the sections (DF2T)."""
@@ -99,8 +140,10 @@ class DiscreteController:
 
     def to_dict(self) -> dict:
         """JSON-able form; :meth:`from_dict` restores it exactly."""
+        continuous = None if self.continuous is None else \
+            {"ss": encode_system(self.continuous), "tf": encode_system(control.tf(self.continuous))}
         return {
-            "continuous": {"ss": encode_system(self.continuous), "tf": encode_system(control.tf(self.continuous))},
+            "continuous": continuous,
             "dt": self.dt,
             "prewarp": self.prewarp,
             "system": encode_system(self.system),
@@ -110,76 +153,196 @@ class DiscreteController:
             "band": self.band,
             "max_deviation_db": self.max_deviation_db,
             "sos_mismatch": self.sos_mismatch,
+            "source": self.source,
         }
 
     @classmethod
     def from_dict(cls, record: dict) -> "DiscreteController":
-        fields = dict(record)
-        fields["continuous"] = decode_system(record["continuous"]["ss"], "export 'continuous'")
+        """Inverse of :meth:`to_dict`; other keys of ``record`` (an export payload) are ignored."""
+        fields = {f.name: record[f.name] for f in dataclasses.fields(cls) if f.name in record}
+        fields["continuous"] = None if record["continuous"] is None else \
+            decode_system(record["continuous"]["ss"], "export 'continuous'")
         fields["system"] = decode_system(record["system"], "export 'system'")
         for name in ("sos", "numerator", "denominator"):
             fields[name] = decode_array(record[name])
         return cls(**fields)
 
 
+@dataclass(frozen=True)
+class LearningLaw:
+    """The learning filter W1 of V_{k+1} = W1 (V_k + U_k) discretized for the trial memory.
+
+    Attributes
+    ----------
+    continuous : StateSpace or TransferFunction
+        W1 as designed (continuous).
+    dt : float
+        Sample time of the stored trials, s.
+    system : StateSpace
+        W1(z) by plain Tustin, applied causally from rest over each stored trial.
+    sos : ndarray, shape (n_sections, 6)
+        Its second-order sections (what the C function runs, DF2T).
+    numerator, denominator : ndarray
+        Difference-equation coefficients in powers of z^-1.
+    sos_mismatch : float
+        As for :class:`DiscreteController`.
+    method : str
+        "tustin, causal from rest".
+    """
+
+    continuous: control.LTI
+    dt: float
+    system: control.StateSpace
+    sos: np.ndarray
+    numerator: np.ndarray
+    denominator: np.ndarray
+    sos_mismatch: float
+    method: str = "tustin, causal from rest"
+
+    @property
+    def implementation(self) -> control.StateSpace:
+        """The state space the C function runs (:func:`sos_statespace` of ``sos``)."""
+        return sos_statespace(self.sos, self.dt)
+
+    def update(self, learned, control_signal) -> np.ndarray:
+        """V_{k+1} = W1 (V_k + U_k) over one stored trial, by the sections from rest."""
+        total = np.asarray(learned, dtype=float) + np.asarray(control_signal, dtype=float)
+        return scipy.signal.sosfilt(self.sos, total)
+
+    def to_dict(self) -> dict:
+        return {"continuous": encode_system(self.continuous), "dt": self.dt, "system": encode_system(self.system),
+                "sos": encode_array(self.sos), "numerator": encode_array(self.numerator),
+                "denominator": encode_array(self.denominator), "sos_mismatch": self.sos_mismatch,
+                "method": self.method}
+
+    @classmethod
+    def from_dict(cls, record: dict) -> "LearningLaw":
+        return cls(continuous=decode_system(record["continuous"], "learning 'continuous'"), dt=float(record["dt"]),
+                   system=decode_system(record["system"], "learning 'system'"), sos=decode_array(record["sos"]),
+                   numerator=decode_array(record["numerator"]), denominator=decode_array(record["denominator"]),
+                   sos_mismatch=float(record["sos_mismatch"]), method=record["method"])
+
+
 def discretize(controller, dt: float, *, prewarp: float | None = None) -> DiscreteController:
-    """Tustin discretization of a continuous SISO controller, with all its implementation forms.
+    """The controller at sample time ``dt`` with all its implementation forms.
 
     Parameters
     ----------
     controller : TransferFunction or StateSpace
-        Continuous, SISO, proper.
+        SISO, proper. Continuous: discretized by Tustin. Discrete (designed for the digital
+        loop): exported as designed, which requires its own sample time.
     dt : float
         Sample time, s (the thesis rig: 0.004).
     prewarp : float, optional
         Frequency (rad/s, below Nyquist ``pi / dt``) where the discrete response is made to
-        equal the continuous one; e.g. the crossover frequency.
+        equal the continuous one; e.g. the crossover frequency. Not for a discrete controller.
 
     Returns
     -------
     DiscreteController
     """
-    C = _check_controller(controller)
     dt = _check_dt(dt)
+    C = _check_controller(controller, dt)
     prewarp = _check_prewarp(prewarp, dt)
-    Cd = _tustin(C, dt, prewarp)
-    zeros, poles, gain = _discrete_zpk(Cd)
-    sos = scipy.signal.zpk2sos(zeros, poles, gain, pairing="nearest")
-    num, den = _difference_equation(sos)
-    band = _CHECK_BAND * math.pi / dt
-    return DiscreteController(
-        continuous=C, dt=dt, prewarp=prewarp, system=Cd, sos=sos, numerator=num, denominator=den,
-        band=band, max_deviation_db=_deviation_db(C, Cd, band), sos_mismatch=_sos_mismatch(Cd, sos),
-    )
+    if not is_continuous(C) and C.nstates:
+        if prewarp is not None:
+            raise ConfigError("'prewarp': the controller is already discrete (designed for the digital loop); "
+                              "it is exported as designed, with no Tustin map to prewarp")
+        return _forms(None, C, dt, None, "discrete design")
+    return _forms(C, tustin(C, dt, prewarp=prewarp, name="controller"), dt, prewarp, "tustin")
 
 
 c2d = discretize
 
 
-def export_controller(discrete: DiscreteController, prefix, formats=FORMATS, *, c_name: str = "ilc_controller",
-                      inputs=None) -> dict[str, Path]:
-    """Write the discrete controller in the requested formats; returns ``{format: path}``.
+def learning_law(W1, dt: float) -> LearningLaw:
+    """W1 by plain Tustin at ``dt``, in the forms the rig runs between trials (see the module notes)."""
+    W1 = check_weight(W1, "W1")
+    if system_poles(W1).size and not is_continuous(W1):
+        raise ModelError(f"'W1': expected the continuous learning filter, got dt={W1.dt}")
+    dt = _check_dt(dt)
+    system = tustin(W1, dt, name="W1")
+    zeros, poles, gain = _discrete_zpk(system, dt)
+    sos = scipy.signal.zpk2sos(zeros, poles, gain, pairing="nearest")
+    num, den = _difference_equation(sos)
+    return LearningLaw(continuous=W1, dt=dt, system=system, sos=sos, numerator=num, denominator=den,
+                       sos_mismatch=_sos_mismatch(system, sos))
 
-    ``prefix`` is a path without suffix: ``out/link2`` gives ``out/link2.json``,
-    ``out/link2.mat``, ``out/link2.h`` and ``out/link2.c``. ``c_name`` prefixes the C
-    identifiers. ``inputs`` (name -> path) are recorded in the JSON provenance.
+
+def sos_statespace(sos, dt: float) -> control.StateSpace:
+    """The cascade of DF2T second-order sections as a state space whose states are the sections'
+    delay registers ``w[i][0], w[i][1]``, in the order of the C code (:mod:`robust.ccode`).
+
+    Section i maps x_i to y_i = b0 x_i + w0, w0' = b1 x_i - a1 y_i + w1, w1' = b2 x_i - a2 y_i,
+    and x_{i+1} = y_i; the recursion of this state space is the C step function's.
+    """
+    sos = np.atleast_2d(np.asarray(sos, dtype=float))
+    n = 2 * sos.shape[0]
+    A, B, C, D = np.zeros((n, n)), np.zeros((n, 1)), np.zeros((1, n)), np.ones((1, 1))
+    for i, (b0, b1, b2, _, a1, a2) in enumerate(sos):
+        # x_i = C x + D e; y_i = b0 x_i + w0
+        out_C, out_D = b0 * C, b0 * D
+        out_C[0, 2 * i] += 1.0
+        rows = slice(2 * i, 2 * i + 2)
+        A[rows] = np.array([[b1], [b2]]) @ C - np.array([[a1], [a2]]) @ out_C
+        A[2 * i, 2 * i + 1] += 1.0
+        B[rows] = np.array([[b1], [b2]]) @ D - np.array([[a1], [a2]]) @ out_D
+        C, D = out_C, out_D
+    return control.ss(A, B, C, D, dt)
+
+
+def export_controller(discrete: DiscreteController, prefix, formats=FORMATS, *, c_name: str = "ilc_controller",
+                      inputs=None, learning: LearningLaw | None = None, checks: dict | None = None,
+                      forced: bool = False, record: dict | None = None) -> dict[str, Path]:
+    """Write the discrete controller (and the learning law) in the requested formats.
+
+    Every argument is checked, and every text prepared, before the first file is written, so
+    an invalid option leaves the previous files as they were.
+
+    Parameters
+    ----------
+    discrete : DiscreteController
+    prefix : path-like
+        A path without suffix: ``out/link2`` gives ``out/link2.json``, ``out/link2.mat``,
+        ``out/link2.h`` and ``out/link2.c``.
+    formats : str or sequence of str
+        Some of "json", "mat", "c".
+    c_name : str
+        Prefix of the C identifiers.
+    inputs : dict, optional
+        Name -> path of the input files, recorded in the JSON provenance.
+    learning : LearningLaw, optional
+        The learning law, written beside the controller (JSON, .mat ``*_w1`` variables, and
+        ``<c_name>_learn`` in the C code).
+    checks : dict of str to DigitalLoop, optional
+        Sampled-data analyses of the controller (e.g. "nominal", "truth"), recorded in the JSON
+        (figures) and its ``.npz`` (curves).
+    forced : bool
+        True when the export was written although a check failed (``ilc export --force``).
+    record : dict, optional
+        Further JSON-able fields of the export payload (e.g. the plant and weights).
     """
     formats = _check_formats(formats)
-    if discrete.sos_mismatch > _SOS_RTOL:
+    if discrete.sos_mismatch > _SOS_RTOL or (learning is not None and learning.sos_mismatch > _SOS_RTOL):
         raise DesignError(
             f"the second-order sections deviate from the state-space controller by "
             f"{discrete.sos_mismatch:.2e} (relative); the controller is too ill-conditioned to export "
             "as sections; reduce its order first"
         )
     prefix = Path(prefix)
+    sources = None
+    if "c" in formats:
+        sources = ccode.c_sources(discrete.sos, discrete.dt, name=c_name, header=prefix.with_suffix(".h").name,
+                                  note=_note(discrete), learning=None if learning is None else learning.sos)
+    payload, arrays = _payload(discrete, learning, checks or {}, forced, record or {})
     written: dict[str, Path] = {}
     if "json" in formats:
-        written["json"] = write_artifact(prefix.with_suffix(".json"), "export", discrete.to_dict(),
+        written["json"] = write_artifact(prefix.with_suffix(".json"), "export", payload, arrays=arrays,
                                          inputs=inputs, config={"dt": discrete.dt, "prewarp": discrete.prewarp})
     if "mat" in formats:
-        written["mat"] = _write_mat(prefix.with_suffix(".mat"), discrete)
-    if "c" in formats:
-        written.update(ccode.write_c(prefix, discrete.sos, discrete.dt, name=c_name, note=_note(discrete)))
+        written["mat"] = _write_mat(prefix.with_suffix(".mat"), discrete, learning)
+    if sources is not None:
+        written.update(ccode.write_sources(prefix, *sources))
     return written
 
 
@@ -192,27 +355,68 @@ def read_export(path) -> DiscreteController:
         raise ArtifactError(f"artifact '{path}': malformed export payload (missing {exc})") from exc
 
 
-def read_mat(path) -> tuple[control.StateSpace, control.StateSpace, np.ndarray]:
-    """(continuous controller, discrete controller, sections) from an exported ``.mat`` file."""
+def read_learning(path) -> LearningLaw | None:
+    """The learning law of an export JSON artifact (None when it was exported without one)."""
+    artifact = read_artifact(path, "export")
+    record = artifact.payload.get("learning")
+    try:
+        return None if record is None else LearningLaw.from_dict(record)
+    except (KeyError, TypeError) as exc:
+        raise ArtifactError(f"artifact '{path}': malformed learning law (missing {exc})") from exc
+
+
+def read_checks(path) -> dict[str, DigitalLoop]:
+    """The sampled-data analyses recorded in an export JSON artifact, by name."""
+    artifact = read_artifact(path, "export")
+    checks = {}
+    try:
+        for name, record in (artifact.payload.get("sampled") or {}).items():
+            full = {k: v for k, v in record.items() if k != "stable"}
+            for key in _CHECK_ARRAYS:
+                stored = artifact.arrays.get(f"{name}_{key}")
+                full[key] = None if stored is None else encode_array(stored)
+            checks[name] = DigitalLoop.from_dict(full)
+    except (KeyError, TypeError) as exc:
+        raise ArtifactError(f"artifact '{path}': malformed sampled-data check (missing {exc})") from exc
+    return checks
+
+
+def read_mat(path) -> tuple[control.StateSpace | None, control.StateSpace, np.ndarray]:
+    """(continuous controller or None, discrete controller, sections) from an exported ``.mat`` file."""
     if not Path(path).is_file():
         raise ArtifactError(f"'{path}': file not found")
     data = scipy.io.loadmat(path)
     try:
         dt = float(data["dt"].item())
-        Cc = control.ss(data["Ac"], data["Bc"], data["Cc"], data["Dc"])
         Cd = control.ss(data["Ad"], data["Bd"], data["Cd"], data["Dd"], dt)
+        Cc = control.ss(data["Ac"], data["Bc"], data["Cc"], data["Dc"]) if "Ac" in data else None
         return Cc, Cd, np.asarray(data["sos"], dtype=float)
     except KeyError as exc:
         raise ArtifactError(f"'{path}': no variable {exc} in the .mat file; not a toolkit export") from exc
 
 
-def _check_controller(controller) -> control.StateSpace:
-    C = check_siso(controller, "controller")
-    if not is_continuous(C):
-        raise ModelError(f"'controller': expected a continuous-time controller, got dt={C.dt}")
-    C = as_statespace(C, "controller")
+def _forms(C, Cd, dt, prewarp, source) -> DiscreteController:
+    zeros, poles, gain = _discrete_zpk(Cd, dt)
+    sos = scipy.signal.zpk2sos(zeros, poles, gain, pairing="nearest")
+    num, den = _difference_equation(sos)
+    band = _CHECK_BAND * math.pi / dt
+    return DiscreteController(
+        continuous=C, dt=dt, prewarp=prewarp, system=Cd, sos=sos, numerator=num, denominator=den, band=band,
+        max_deviation_db=None if C is None else _deviation_db(C, Cd, band), sos_mismatch=_sos_mismatch(Cd, sos),
+        source=source,
+    )
+
+
+def _check_controller(controller, dt) -> control.StateSpace:
+    C = as_statespace(check_siso(controller, "controller"), "controller")
     if not np.all(np.isfinite(np.concatenate([C.A.ravel(), C.B.ravel(), C.C.ravel(), C.D.ravel()]))):
         raise ModelError("'controller': state-space matrices contain NaN or infinite entries")
+    if C.nstates and not is_continuous(C) and not math.isclose(sample_time(C), dt, rel_tol=1e-12):
+        raise ModelError(
+            f"'controller' was designed discrete for dt={C.dt} s and is refused at dt={dt} s: resampling it would "
+            f"export a controller nobody validated; export it at dt={C.dt}, or design for {dt} s "
+            f"(ilc design --dt {dt})"
+        )
     return C
 
 
@@ -241,27 +445,12 @@ def _check_formats(formats) -> tuple[str, ...]:
     return formats
 
 
-def _tustin(C, dt, prewarp) -> control.StateSpace:
-    """Bilinear map with c = 2/T or w_p / tan(w_p T / 2); exact for rational C."""
-    c = 2.0 / dt if prewarp is None else prewarp / math.tan(prewarp * dt / 2.0)
-    A, B, Cm, D = (np.asarray(M, dtype=float) for M in (C.A, C.B, C.C, C.D))
-    n = A.shape[0]
-    if n == 0:
-        return control.ss([], [], [], D, dt)
-    lu = scipy.linalg.lu_factor(c * np.eye(n) - A)
-    Ad = scipy.linalg.lu_solve(lu, c * np.eye(n) + A)
-    Bd = math.sqrt(2.0 * c) * scipy.linalg.lu_solve(lu, B)
-    Cd = math.sqrt(2.0 * c) * scipy.linalg.lu_solve(lu, Cm.T, trans=1).T
-    Dd = D + Cm @ scipy.linalg.lu_solve(lu, B)
-    return control.ss(Ad, Bd, Cd, Dd, dt)
-
-
-def _discrete_zpk(Cd):
+def _discrete_zpk(Cd, dt):
     poles = np.linalg.eigvals(Cd.A) if Cd.nstates else np.zeros(0)
     zeros = np.asarray(control.zeros(Cd)) if Cd.nstates else np.zeros(0)
     # Evaluate the gain where neither a pole nor a zero is close (a point on the unit circle).
     z0 = np.exp(1j * 0.37)
-    value = freqresp(Cd, [0.37 / Cd.dt])[0, 0, 0]
+    value = freqresp(Cd, [0.37 / dt])[0, 0, 0]
     factor = np.prod(z0 - zeros) / np.prod(z0 - poles)
     if value == 0 or not np.isfinite(factor) or factor == 0:
         raise DesignError("cannot factor the discrete controller (it is zero or has a pole on the unit circle)")
@@ -293,23 +482,44 @@ def _sos_mismatch(Cd, sos) -> float:
     return float(np.max(np.abs(h - ref)) / np.max(np.abs(ref)))
 
 
-def _write_mat(path: Path, d: DiscreteController) -> Path:
-    Cc, Cd = d.continuous, d.system
-    tf_c = control.tf(Cc)
+def _payload(discrete, learning, checks, forced, record):
+    """The export artifact's payload and its .npz arrays (the checks' curves)."""
+    payload = {**discrete.to_dict(), **record, "learning": None if learning is None else learning.to_dict(),
+               "forced": bool(forced)}
+    arrays, sampled = {}, {}
+    for name, check in checks.items():
+        entry = {k: v for k, v in check.to_dict().items() if k not in _CHECK_ARRAYS}
+        entry["stable"] = check.stable
+        arrays.update({f"{name}_{key}": getattr(check, key) for key in _CHECK_ARRAYS
+                       if getattr(check, key) is not None})
+        sampled[name] = entry
+    payload["sampled"] = sampled
+    return payload, arrays
+
+
+def _write_mat(path: Path, d: DiscreteController, learning: LearningLaw | None) -> Path:
+    Cd = d.system
     variables = {
-        "Ac": Cc.A, "Bc": Cc.B, "Cc": Cc.C, "Dc": Cc.D,
-        "num_c": np.asarray(tf_c.num[0][0], float), "den_c": np.asarray(tf_c.den[0][0], float),
         "Ad": Cd.A, "Bd": Cd.B, "Cd": Cd.C, "Dd": Cd.D,
         "num_d": d.numerator, "den_d": d.denominator, "sos": d.sos,
         "dt": d.dt, "prewarp": np.nan if d.prewarp is None else d.prewarp,
     }
+    if d.continuous is not None:
+        Cc = d.continuous
+        tf_c = control.tf(Cc)
+        variables.update({"Ac": Cc.A, "Bc": Cc.B, "Cc": Cc.C, "Dc": Cc.D,
+                          "num_c": np.asarray(tf_c.num[0][0], float), "den_c": np.asarray(tf_c.den[0][0], float)})
+    if learning is not None:
+        variables.update({"sos_w1": learning.sos, "num_w1": learning.numerator, "den_w1": learning.denominator})
     with atomic_write(path, "wb") as handle:
         scipy.io.savemat(handle, variables, oned_as="row")
     return path
 
 
 def _note(d: DiscreteController) -> str:
+    if d.source == "discrete design":
+        return (f"designed for the digital loop at dt = {d.dt:.6g} s (exported as designed), "
+                f"{d.sos.shape[0]} second-order sections")
     warp = "plain Tustin" if d.prewarp is None else f"Tustin prewarped at {d.prewarp:.6g} rad/s"
     return (f"{warp}, dt = {d.dt:.6g} s, {d.sos.shape[0]} second-order sections; "
             f"|C(z)| within {d.max_deviation_db:.3g} dB of |C(s)| up to {d.band:.6g} rad/s")
-

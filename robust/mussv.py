@@ -183,7 +183,13 @@ def _frequency_data(M, omega) -> tuple[np.ndarray, np.ndarray | None]:
     elif isinstance(M, control.LTI):
         if omega is None:
             raise ModelError("'M' is a system: pass the frequencies 'omega' at which to evaluate it")
-        omega = np.asarray(omega, dtype=float)
+        try:
+            omega = np.atleast_1d(np.asarray(omega, dtype=float))
+        except (TypeError, ValueError):
+            raise ModelError(f"'omega': expected an array of frequencies (rad/s), got {omega!r}") from None
+        if omega.ndim != 1 or omega.size == 0 or not np.all(np.isfinite(omega)):
+            raise ModelError(f"'omega': expected at least one finite frequency (rad/s) at which to evaluate 'M', "
+                             f"got {omega.size} values" + ("" if np.all(np.isfinite(omega)) else " with NaN or inf"))
         data = freqresp(M, omega)
     else:
         data = np.asarray(M, dtype=complex)
@@ -191,6 +197,8 @@ def _frequency_data(M, omega) -> tuple[np.ndarray, np.ndarray | None]:
             data = data[None]
         if data.ndim != 3:
             raise ModelError(f"'M': expected frequency data of shape (n_freq, p, q) or (p, q), got {data.shape}")
+    if data.shape[0] == 0:
+        raise ModelError("'M': no frequencies (empty frequency data); expected at least one")
     bad = np.nonzero(~np.all(np.isfinite(data), axis=(1, 2)))[0]
     if bad.size:
         at = "" if omega is None else f" (omega = {np.asarray(omega)[bad[:5]].tolist()})"

@@ -14,6 +14,18 @@ Design steps (thesis sec. 5.3-5.5):
 When the loop has a filter F (sec. 5.6, the 10 rad/s low-pass), the design is made for the
 loop it closes, L = C F Gn: the factors are those of F Gn, and the uncertainty
 (1 + Delta W2) multiplies Gn, which is the same as multiplying F Gn.
+
+With a sample time ``dt`` the design is made for the digital loop the rig runs: the same
+steps on the ZOH plant G_d(z) (the DAC holds the command, the encoder samples the output),
+with the weights and the filter discretized by Tustin (a filter runs digitally beside the
+controller). M_Q (5.8) is then discrete, :func:`robust.musyn` solves it through the bilinear
+w-plane map (exact on the unit circle; see :mod:`robust.dksyn` for why this map rather than
+SLICOT's discrete SB10DD), and C(z), its BSPA reductions and every robust performance peak
+are discrete, judged on the unit circle up to the Nyquist frequency pi/dt. The controller
+returned is the one to export: ``ilc export`` writes it without a second discretization.
+Because W1 and W2 are discretized by Tustin, their w-plane images are the continuous
+weights themselves, and the default grids are the images of the continuous design's grids
+for the w-plane plant.
 """
 
 from __future__ import annotations
@@ -25,13 +37,15 @@ import numpy as np
 
 from ilcbase.artifacts import decode_system, encode_system
 from ilcbase.errors import ConfigError, ModelError
-from ilcbase.lti import as_statespace, check_siso, freqresp, is_continuous, poles
+from ilcbase.lti import as_statespace, check_siso, freqresp, is_continuous, poles, sample_time
 from ilcbase.progress import get_logger
 
+from .bilinear import tustin, w_plane, z_frequency
 from .coprime import coprime_factors
 from .dksyn import MusynResult, musyn
 from .performance import RobustPerformance, robust_performance
 from .reduce import balanced_reduction
+from .sampled import zoh
 from .weights import check_weight
 from .youla import generalized_plant, youla_controller
 
@@ -46,6 +60,7 @@ _NOISY_BLOCKS = [[1, 1], [2, 1]]    # the performance block also closes the sens
 _STRICTLY_PROPER, _NOISE_FRACTION = 1e-6, 1e-4
 _DESIGN_PER_DECADE, _CHECK_PER_DECADE = 40, 400
 _DECADES_BELOW, _DECADES_ABOVE = 3.0, 2.0
+_AXIS_RTOL = 1e-9   # a pole this close (relative) to the imaginary axis / unit circle is on it
 
 
 @dataclass(frozen=True)
@@ -85,13 +100,14 @@ class RilcDesign:
     Attributes
     ----------
     controller : StateSpace
-        The controller to use: the reduced one when an order qualified, else ``full``.
+        The controller to use: the reduced one when an order qualified, else ``full``;
+        discrete with sample time ``dt`` for a digital design.
     full : StateSpace
         C(Q) of (5.3) for the D-K iteration's Q.
     Q : StateSpace
         The Youla parameter from the D-K iteration.
     plant, W1, W2 : StateSpace or TransferFunction
-        Nominal plant Gn and the weights.
+        Nominal plant Gn and the weights, as given (continuous).
     filter : StateSpace, TransferFunction or None
         A filter in the loop (L = C F Gn), or None.
     synthesis : MusynResult
@@ -108,6 +124,9 @@ class RilcDesign:
         Accepted relative increase of the peak by the reduction.
     noise_weight : float
         Weight of the sensor-noise input added to M_Q (0 when none was needed).
+    dt : float or None
+        Sample time of the digital design (controller, performance on the unit circle with
+        the ZOH plant and Tustin weights), or None for a continuous design.
     """
 
     controller: control.StateSpace
@@ -124,6 +143,7 @@ class RilcDesign:
     reduced_order: int | None
     reduce_rtol: float
     noise_weight: float
+    dt: float | None = None
 
     @property
     def mu_peak(self) -> float:
@@ -152,6 +172,7 @@ class RilcDesign:
             "reduced_order": self.reduced_order,
             "reduce_rtol": self.reduce_rtol,
             "noise_weight": self.noise_weight,
+            "dt": self.dt,
         }
 
     @classmethod
@@ -168,7 +189,13 @@ class RilcDesign:
             reduced_order=record["reduced_order"],
             reduce_rtol=float(record["reduce_rtol"]),
             noise_weight=float(record["noise_weight"]),
+            dt=None if record.get("dt") is None else float(record["dt"]),
         )
+
+    def loop_systems(self):
+        """(plant, W1, W2, filter) as the design saw them: as given for a continuous design;
+        ZOH plant and Tustin weights and filter at ``dt`` for a digital one."""
+        return _design_systems(self.plant, self.W1, self.W2, self.filter, self.dt)
 
 
 def design_rilc(
@@ -176,6 +203,7 @@ def design_rilc(
     W1,
     W2,
     *,
+    dt: float | None = None,
     filter=None,
     noise_weight="auto",
     omega=None,
@@ -191,25 +219,35 @@ def design_rilc(
     Parameters
     ----------
     Gn : TransferFunction or StateSpace
-        Continuous nominal plant, SISO (e.g. the reduced model (4.11)).
+        Continuous nominal plant, SISO (e.g. the reduced model (4.11)); for a digital design
+        it may also be the sampled plant itself (discrete with sample time ``dt``).
     W1 : TransferFunction or StateSpace
         The ILC filter of V_{k+1} = W1 (V_k + U_k), weighting the sensitivity in (5.1).
     W2 : TransferFunction or StateSpace
         Multiplicative uncertainty weight, G = (1 + Delta W2) Gn (5.10).
+    dt : float, optional
+        Sample time of the digital loop (the rig: 0.004 s): the design is made on the ZOH
+        plant with Tustin weights and returns a discrete controller with this sample time
+        (see the module notes). None (default): a continuous design.
     filter : TransferFunction or StateSpace, optional
-        A filter in the loop, L = C F Gn; the design accounts for it.
+        A filter in the loop, L = C F Gn; the design accounts for it (run digitally, by
+        Tustin, in a digital design).
     noise_weight : float, None or "auto"
         Weight of a sensor-noise input added to the measurement of M_Q, the usual remedy
         when F Gn is strictly proper (then D21 of M_Q is zero and H-infinity synthesis is
         singular, assumption A2); the performance block then also closes that input.
-        "auto": 1e-4 x the peak of |F Gn| on the design grid when |F Gn(j inf)| is below
-        1e-6 x that peak, else none (the thesis plants need none). The reported peaks are
-        those of (5.1) without the noise.
+        "auto": 1e-4 x the peak of |F Gn| on the design grid when |F Gn| at the end of the
+        frequency axis (s = j inf, or z = -1 for a digital design) is below 1e-6 x that
+        peak, else none (the thesis plants need none). The reported peaks are those of (5.1)
+        without the noise.
     omega : array_like, optional
-        Design grid of the D-K iteration; default 40 points per decade from 3 decades below
-        the slowest to 2 decades above the fastest pole or zero of Gn, W1, W2 (and F).
+        Design grid of the D-K iteration (rad/s; below pi/dt for a digital design); default
+        40 points per decade from 3 decades below the slowest to 2 decades above the fastest
+        pole or zero of Gn, W1, W2 (and F) (of their w-plane images for a digital design,
+        mapped to the unit circle).
     omega_check : array_like, optional
-        Dense grid of every reported peak; default 400 points per decade over the same range.
+        Dense grid of every reported peak; default 400 points per decade over the same
+        range (a digital design's ends at the Nyquist frequency).
     max_iterations : int
         Cap on the D-K iterations.
     max_reduced_order : int
@@ -227,19 +265,21 @@ def design_rilc(
     RilcDesign
         Returned also when robust performance is not achieved (``rp_achieved`` False).
     """
-    Gn, W1, W2, F = _check_systems(Gn, W1, W2, filter)
-    loop_plant = Gn if F is None else as_statespace(F, "filter") * as_statespace(Gn, "Gn")
-    omega, omega_check = _grids(omega, omega_check, Gn, W1, W2, F)
+    dt = _check_dt(dt)
+    Gn, W1, W2, F = _check_systems(Gn, W1, W2, filter, dt)
+    G, V1, V2, Fd = _design_systems(Gn, W1, W2, F, dt)
+    loop_plant = G if Fd is None else as_statespace(Fd, "filter") * as_statespace(G, "Gn")
+    omega, omega_check = _grids(omega, omega_check, dt, G, V1, V2, Fd)
     _check_reduction(max_reduced_order, reduce_rtol)
     factors = coprime_factors(loop_plant)
-    MQ = generalized_plant(factors, W1, W2)
+    MQ = generalized_plant(factors, V1, V2)
     noise = _noise_weight(noise_weight, MQ, loop_plant, omega)
     blocks = _BLOCKS if noise == 0.0 else _NOISY_BLOCKS
     synthesis = musyn(_with_noise(MQ, noise), 1, 1, blocks, omega, omega_check=omega_check,
                       max_iterations=max_iterations, callback=callback, **musyn_options)
     full = youla_controller(factors, synthesis.controller)
-    performance_full = robust_performance(full, Gn, W1, W2, omega_check, filter=F)
-    reductions, chosen = _reduce(full, Gn, W1, W2, F, omega_check, performance_full.peak,
+    performance_full = robust_performance(full, G, V1, V2, omega_check, filter=Fd)
+    reductions, chosen = _reduce(full, G, V1, V2, Fd, omega_check, performance_full.peak,
                                  max_reduced_order, reduce_rtol)
     controller, performance = (full, performance_full) if chosen is None else chosen
     _log.info("full controller order %d: peak %.6g; controller used: order %d, peak %.6g",
@@ -248,25 +288,93 @@ def design_rilc(
         controller=controller, full=full, Q=synthesis.controller, plant=Gn, W1=W1, W2=W2, filter=F,
         synthesis=synthesis, performance=performance, performance_full=performance_full,
         reductions=tuple(reductions), reduced_order=None if chosen is None else controller.nstates,
-        reduce_rtol=float(reduce_rtol), noise_weight=noise,
+        reduce_rtol=float(reduce_rtol), noise_weight=noise, dt=dt,
     )
 
 
-def _check_systems(Gn, W1, W2, filter):
+def _check_dt(dt):
+    if dt is None:
+        return None
+    if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating)) or not (np.isfinite(dt) and dt > 0):
+        raise ConfigError(f"'dt': expected a positive sample time in seconds (or None for a continuous design), "
+                          f"got {dt!r}")
+    return float(dt)
+
+
+def _check_systems(Gn, W1, W2, filter, dt):
     Gn = check_siso(Gn, "Gn")
-    if not is_continuous(Gn):
-        raise ModelError(f"'Gn': the robust ILC design works in continuous time, got dt={Gn.dt}; "
-                         "convert the plant first (sysid.d2c)")
+    if not is_continuous(Gn) and poles(Gn).size:
+        if dt is None:
+            raise ModelError(f"'Gn': the robust ILC design works in continuous time unless a sample time is given; "
+                             f"got a discrete plant (dt={Gn.dt}): pass dt={Gn.dt} to design for the digital loop "
+                             "(Gn is then the sampled plant), or convert it (sysid.d2c)")
+        if not np.isclose(sample_time(Gn), dt, rtol=1e-12, atol=0):
+            raise ModelError(f"'Gn' is discrete with dt={Gn.dt}, but the design asks for dt={dt}")
+    _check_axis_poles(Gn)
     W1, W2 = check_weight(W1, "W1"), check_weight(W2, "W2")
     F = None if filter is None else check_weight(filter, "filter")
     for name, sys in (("W1", W1), ("W2", W2), ("filter", F)):
         # a static gain (no poles) fits any time base
         if sys is not None and poles(sys).size and not is_continuous(sys):
-            raise ModelError(f"'{name}': expected a continuous-time system like 'Gn', got dt={sys.dt}")
+            raise ModelError(f"'{name}': expected a continuous-time system (the design discretizes it), "
+                             f"got dt={sys.dt}")
     return Gn, W1, W2, F
 
 
-def _grids(omega, omega_check, *systems):
+def _check_axis_poles(Gn) -> None:
+    """A pole on the stability boundary has no coprime factorization with a stable inverse
+    margin; H-infinity synthesis then fails with a misleading rank message, so name it here."""
+    p = poles(Gn)
+    if not p.size:
+        return
+    if is_continuous(Gn):
+        on = p[np.abs(p.real) <= _AXIS_RTOL * np.maximum(1.0, np.abs(p))]
+        where, example, var = "on the imaginary axis", "s + 1e-4 instead of s", "s"
+    else:
+        on = p[np.abs(np.abs(p) - 1.0) <= _AXIS_RTOL]
+        where, example, var = "on the unit circle", "z - 0.9999 instead of z - 1", "z"
+    if on.size:
+        pole = on[np.argmin(np.abs(on))]
+        real = 0.0 if var == "s" else pole.real
+        at = f"{real:.6g}" if pole.imag == 0 else f"{real:.6g} +/- {abs(pole.imag):.6g}j"
+        raise ModelError(
+            f"'Gn' has a pole at {var} = {at} {where} (an integrator or an undamped mode); the robust ILC "
+            "design (5.3)-(5.8) needs a plant without poles on the stability boundary, whose uncertainty "
+            "(5.10) is relative to a finite gain. Remedy: move the pole slightly into the stable region "
+            f"(e.g. {example}), or design for the plant with its inner position loop closed"
+        )
+
+
+def _design_systems(Gn, W1, W2, F, dt):
+    """The plant, weights and filter in the design's time base."""
+    if dt is None:
+        return Gn, W1, W2, F
+    discrete = [None if W is None else tustin(W, dt, name=name) for W, name in ((W1, "W1"), (W2, "W2"), (F, "filter"))]
+    return (zoh(Gn, dt, name="Gn"), *discrete)
+
+
+def _grids(omega, omega_check, dt, *systems):
+    """Default or checked design and check grids; a digital design's are the unit-circle
+    images of log grids over its systems' w-plane images."""
+    given = {"omega": omega, "omega_check": omega_check}
+    nyquist = np.pi / dt if dt else np.inf
+    for name, grid in given.items():
+        if grid is not None:
+            given[name] = _check_grid(grid, name, nyquist, strict=name == "omega")
+    if given["omega"] is not None and given["omega_check"] is not None:
+        return given["omega"], given["omega_check"]
+    images = [s if s is None or not dt else w_plane(s) for s in systems]
+    low, high = _corner_decades(images)
+    decades = high - low
+    default = {"omega": np.logspace(low, high, int(np.ceil(_DESIGN_PER_DECADE * decades)) + 1),
+               "omega_check": np.logspace(low, high, int(np.ceil(_CHECK_PER_DECADE * decades)) + 1)}
+    if dt:
+        default = {name: z_frequency(grid, dt) for name, grid in default.items()}
+        default["omega_check"] = np.append(default["omega_check"], nyquist)
+    return tuple(default[name] if given[name] is None else given[name] for name in ("omega", "omega_check"))
+
+
+def _corner_decades(systems):
     corners = []
     for sys in systems:
         if sys is None:
@@ -275,20 +383,32 @@ def _grids(omega, omega_check, *systems):
         size = np.abs(roots[np.isfinite(roots)])
         corners.extend(size[size > 0].tolist())
     corners = corners or [1.0]
-    low, high = np.log10(min(corners)) - _DECADES_BELOW, np.log10(max(corners)) + _DECADES_ABOVE
-    decades = high - low
-    if omega is None:
-        omega = np.logspace(low, high, int(np.ceil(_DESIGN_PER_DECADE * decades)) + 1)
-    if omega_check is None:
-        omega_check = np.logspace(low, high, int(np.ceil(_CHECK_PER_DECADE * decades)) + 1)
-    return np.asarray(omega, dtype=float), np.asarray(omega_check, dtype=float)
+    return np.log10(min(corners)) - _DECADES_BELOW, np.log10(max(corners)) + _DECADES_ABOVE
+
+
+def _check_grid(grid, name, nyquist, strict) -> np.ndarray:
+    try:
+        grid = np.asarray(grid, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(f"'{name}': expected an array of frequencies (rad/s), got {grid!r}") from None
+    if grid.ndim != 1 or grid.size < 8 or not np.all(np.isfinite(grid)) or np.any(grid <= 0) \
+            or np.any(np.diff(grid) <= 0):
+        raise ConfigError(f"'{name}': expected at least 8 increasing, positive, finite frequencies (rad/s), "
+                          f"got {grid.size} values" + (" with NaN or inf" if not np.all(np.isfinite(grid)) else ""))
+    if grid[-1] > nyquist or (strict and grid[-1] == nyquist):
+        raise ConfigError(f"'{name}': a digital design's frequencies lie {'below' if strict else 'up to'} the "
+                          f"Nyquist frequency {nyquist:.6g} rad/s; the grid ends at {grid[-1]:.6g}")
+    return grid
 
 
 def _noise_weight(spec, MQ, loop_plant, omega) -> float:
     peak = float(np.max(np.abs(freqresp(loop_plant, omega)[:, 0, 0])))
     if spec == "auto":
-        feedthrough = abs(float(as_statespace(loop_plant, "Gn").D[0, 0]))
-        return 0.0 if feedthrough >= _STRICTLY_PROPER * peak else _NOISE_FRACTION * peak
+        dt = sample_time(loop_plant)
+        # the response at the end of the frequency axis: s = j inf (D), or z = -1 (the
+        # w-plane image's D, what the K-step sees)
+        end = as_statespace(loop_plant, "Gn").D[0, 0] if not dt else freqresp(loop_plant, [np.pi / dt])[0, 0, 0]
+        return 0.0 if abs(end) >= _STRICTLY_PROPER * peak else _NOISE_FRACTION * peak
     if spec is None:
         return 0.0
     if isinstance(spec, bool) or not isinstance(spec, (int, float)) or not (np.isfinite(spec) and spec >= 0):
@@ -302,7 +422,7 @@ def _with_noise(MQ, noise) -> control.StateSpace:
         return MQ
     B = np.hstack([MQ.B[:, :2], np.zeros((MQ.nstates, 1)), MQ.B[:, 2:]])
     D = np.hstack([MQ.D[:, :2], np.array([[0.0], [0.0], [noise]]), MQ.D[:, 2:]])
-    return control.ss(MQ.A, B, MQ.C, D)
+    return control.ss(MQ.A, B, MQ.C, D, MQ.dt)
 
 
 def _check_reduction(max_reduced_order, reduce_rtol) -> None:

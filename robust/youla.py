@@ -29,6 +29,7 @@ from .weights import check_weight
 __all__ = ["youla_controller", "youla_parameter", "generalized_plant", "m1_interconnection"]
 
 _CHECK_RTOL = 1e-6
+_SCALE_FLOOR = 1e-4
 
 
 def youla_controller(factors: CoprimeFactors, Q) -> control.StateSpace:
@@ -135,11 +136,17 @@ def _quotient(a, b, den):
 
 
 def _verify(result, formula, factors, given, label, key="Q") -> None:
-    """Compare a realization with its formula, relative to the size of the formula's terms."""
+    """Compare a realization with its formula, relative to the size of the formula's terms.
+
+    Where every term nearly vanishes (a discrete controller's zero at z = -1, at the Nyquist
+    frequency) rounding dominates any relative comparison, so the scale has a floor of
+    ``_SCALE_FLOOR`` times its largest value on the grid.
+    """
     r = _responses(factors, **{key: given})
     expected, scale = formula(r)
     got = freqresp(result, factors.omega)[:, 0, 0]
-    error = np.max(np.abs(got - expected) / np.maximum(scale, np.finfo(float).tiny))
+    floor = max(_SCALE_FLOOR * float(np.max(scale)), np.finfo(float).tiny)
+    error = np.max(np.abs(got - expected) / (scale + floor))
     if error > _CHECK_RTOL:
         raise DesignError(f"{label}: the realization differs from its formula by {error:.1e} (relative)")
 

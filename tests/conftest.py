@@ -29,3 +29,15 @@ def thesis_design():
                          ilcdata.load_model("thesis-w2"), omega_check=np.logspace(-3, 5, 3000),
                          callback=history.append)
     return design, history
+
+
+@pytest.fixture(scope="session")
+def thesis_digital_design():
+    """The thesis link-2 problem designed for the digital loop at 4 ms (issue 9): Gn = (4.11), W1, W2
+    as in sec. 5.5, ``design_rilc(..., dt=0.004)`` with its default grids; computed once per session
+    (about half a minute on the project's machine)."""
+    import ilcdata
+    from robust.rilc import design_rilc
+
+    return design_rilc(ilcdata.load_model("thesis-g2r"), ilcdata.load_model("thesis-w1"),
+                       ilcdata.load_model("thesis-w2"), dt=0.004)

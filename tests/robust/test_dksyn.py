@@ -155,11 +155,63 @@ def test_bad_problems_are_rejected(thesis_mq):
         musyn(thesis_mq, 1, 1, [[1, 1], [1, 1]], omega, dfit_order=-1)
     with pytest.raises(ConfigError, match="'target': expected a positive number or None"):
         musyn(thesis_mq, 1, 1, [[1, 1], [1, 1]], omega, target=-1.0)
-    with pytest.raises(ModelError, match="'P': expected a continuous-time generalized plant"):
-        musyn(control.c2d(thesis_mq, 0.01), 1, 1, [[1, 1], [1, 1]], omega)
 
 
 def test_iteration_record_round_trip():
     it = DKIteration(index=2, gamma=1.0, scaled_norm=1.0, mu_peak=0.9, mu_peak_frequency=3.0, d_orders=(2, 2),
                      candidates=7, fit_peak=None, pointwise_peak=None, fit_errors=(), controller_order=14, seconds=0.1)
     assert DKIteration.from_dict(json.loads(json.dumps(it.to_dict()))) == it
+
+
+def _discrete_thesis_mq(dt):
+    """M_Q (5.8) of the ZOH plant (4.11) with the Tustin weights, from python-control's own c2d and
+    interconnection (not robust.youla): inputs (w1, w2, u), outputs (z1 = W2 u,
+    z2 = W1 (w2 - w1 - u), y = G (w2 - w1))."""
+    import ilcdata
+
+    G = control.ss(control.c2d(ilcdata.load_model("thesis-g2r"), dt, "zoh"))
+    W1 = control.ss(control.c2d(ilcdata.load_model("thesis-w1"), dt, "tustin"))
+    W2 = control.ss(control.c2d(ilcdata.load_model("thesis-w2"), dt, "tustin"))
+    rows = [W2 * control.ss([], [], [], [[0.0, 0.0, 1.0]], dt), W1 * control.ss([], [], [], [[-1.0, 1.0, -1.0]], dt),
+            G * control.ss([], [], [], [[-1.0, 1.0, 0.0]], dt)]
+    shared = control.ss([], [], [], np.vstack([np.eye(3)] * 3), dt)   # the three rows see the same inputs
+    return control.append(*rows) * shared
+
+
+def test_a_discrete_plant_gets_a_discrete_controller_judged_on_the_unit_circle():
+    dt = 0.004
+    P = _discrete_thesis_mq(dt)
+    omega = np.logspace(-3, np.log10(0.99 * np.pi / dt), 60)
+    check = np.append(np.logspace(-3, np.log10(0.999 * np.pi / dt), 400), np.pi / dt)
+    result = musyn(P, 1, 1, [[1, 1], [1, 1]], omega, omega_check=check, max_iterations=2)
+    K = result.controller
+    assert K.dt == dt and result.closed_loop.dt == dt
+    # the closed loop with the plant itself is stable in z and its mu on the unit circle is the result's
+    N = lft_lower(P, K)
+    assert np.max(np.abs(np.linalg.eigvals(N.A))) < 1
+    np.testing.assert_allclose(mussv(freqresp(N, check), [[1, 1], [1, 1]], check).upper, result.mu_upper_check,
+                               rtol=1e-7)
+    assert np.array_equal(result.omega, omega) and result.mu_peak_frequency in omega
+    assert all(0 < it.mu_peak_frequency < np.pi / dt for it in result.history)
+    # D = I first: ||N||_inf over the unit circle bounds mu at every frequency, Nyquist included
+    assert result.scaled_norm >= result.mu_peak_check * (1 - 1e-9)
+    # better than the continuous thesis controller's 0.6312 already after two iterations, and
+    # above the bound |W2(0)| = 0.5 of every controller
+    assert 0.5 < result.mu_peak_check < 0.62
+
+
+@pytest.mark.parametrize("nmeas, ncon, message", [
+    (0, 1, "'nmeas': expected the number of measurements .* from 1 to 2 .*got 0"),
+    (1, 3, "'ncon': expected the number of controls .* from 1 to 2 .*got 3"),
+    (1.0, 1, "'nmeas': .*got 1.0"),
+])
+def test_nmeas_and_ncon_are_checked_before_the_block_shapes(thesis_mq, nmeas, ncon, message):
+    with pytest.raises(ConfigError, match=message):
+        musyn(thesis_mq, nmeas, ncon, [[1, 1], [1, 1]], np.logspace(-3, 5, 50))
+
+
+def test_a_discrete_grid_beyond_nyquist_is_refused():
+    P = _discrete_thesis_mq(0.004)
+    with pytest.raises(ConfigError, match="'omega': a discrete plant has frequencies below its Nyquist frequency "
+                                          "785.398 rad/s; the grid ends at 1000"):
+        musyn(P, 1, 1, [[1, 1], [1, 1]], np.logspace(-3, 3, 50))

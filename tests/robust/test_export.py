@@ -109,8 +109,11 @@ def test_bad_arguments(tmp_path, thesis_controller):
         discretize(thesis_controller, DT, prewarp=900.0)
     with pytest.raises(ModelError, match="'controller': expected a SISO system, got 1 outputs x 2 inputs"):
         discretize(control.tf([[[1], [1]]], [[[1, 1], [1, 2]]]), DT)
-    with pytest.raises(ModelError, match="'controller': expected a continuous-time controller, got dt=0.01"):
+    with pytest.raises(ModelError, match="'controller' was designed discrete for dt=0.01 s and is refused at "
+                                         r"dt=0.004 s: .* \(ilc design --dt 0.004\)"):
         discretize(control.tf([1], [1, 0.5], 0.01), DT)
+    with pytest.raises(ConfigError, match="'prewarp': the controller is already discrete"):
+        discretize(control.tf([1], [1, 0.5], DT), DT, prewarp=10.0)
     d = discretize(thesis_controller, DT)
     with pytest.raises(ConfigError, match="'format': unknown \\['pdf'\\]; expected a comma list of json, mat, c"):
         export_controller(d, tmp_path / "x", "json,pdf")

@@ -165,3 +165,11 @@ def test_zero_matrix_and_bad_input():
         mussv(np.ones((4, 2, 2)), [[1, 1], [1, 1]], omega=[1.0, 2.0])
     with pytest.raises(ConfigError, match="'rtol'"):
         mussv(np.ones((1, 2, 2)), [[1, 1], [1, 1]], rtol=0.5)
+    # issue 12: an empty grid used to give an empty result whose .peak failed later
+    system = control.ss([[-1.0]], [[1.0, 1.0]], [[1.0], [1.0]], np.zeros((2, 2)))
+    with pytest.raises(ModelError, match="'omega': expected at least one finite frequency .* got 0 values"):
+        mussv(system, [[1, 1], [1, 1]], [])
+    with pytest.raises(ModelError, match="'omega': .* with NaN or inf"):
+        mussv(system, [[1, 1], [1, 1]], [1.0, np.nan])
+    with pytest.raises(ModelError, match="'M': no frequencies"):
+        mussv(np.zeros((0, 2, 2)), [[1, 1], [1, 1]])

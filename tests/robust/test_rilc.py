@@ -98,11 +98,95 @@ def test_a_filter_in_the_loop_is_designed_for():
 
 def test_bad_inputs():
     Gn, W1, W2 = _models("thesis-g2r", "thesis-w1", "thesis-w2")
-    with pytest.raises(ModelError, match="'Gn': the robust ILC design works in continuous time"):
+    with pytest.raises(ModelError, match="'Gn': the robust ILC design works in continuous time unless a sample "
+                                         "time is given; .* pass dt=0.004"):
         design_rilc(control.c2d(Gn, 0.004), W1, W2)
+    with pytest.raises(ModelError, match="'Gn' is discrete with dt=0.01, but the design asks for dt=0.004"):
+        design_rilc(control.c2d(Gn, 0.01), W1, W2, dt=0.004)
+    with pytest.raises(ConfigError, match="'dt': expected a positive sample time in seconds"):
+        design_rilc(Gn, W1, W2, dt=0)
     with pytest.raises(ModelError, match="W2"):
         design_rilc(Gn, W1, control.tf([1, 0, 0], [1, 1]))
     with pytest.raises(ConfigError, match="'reduce_rtol': expected a fraction in \\[0, 1\\), got 2"):
         design_rilc(Gn, W1, W2, reduce_rtol=2)
     with pytest.raises(ConfigError, match="'noise_weight': expected a nonnegative number"):
         design_rilc(Gn, W1, W2, noise_weight=-1.0)
+
+
+@pytest.mark.parametrize("plant, pole", [
+    (control.tf([74.27, 2260], [1, 64.89, 574, 0]), "0"),           # an integrator
+    (control.tf([1.0], [1.0, 0.0, 4.0]), r"0 \+/- 2j"),                   # an undamped mode at 2 rad/s
+])
+def test_a_pole_on_the_imaginary_axis_is_named_with_the_remedy(plant, pole):
+    # Issue 12: this used to fail in the K-step with "D12 must have full column rank".
+    _, W1, W2 = _models("thesis-g2r", "thesis-w1", "thesis-w2")
+    with pytest.raises(ModelError, match=rf"'Gn' has a pole at s = {pole} on the imaginary axis .*Remedy: move "
+                                         r"the pole slightly into the stable region \(e.g. s \+ 1e-4 instead of s\)"):
+        design_rilc(plant, W1, W2)
+
+
+@pytest.mark.parametrize("grid, message", [
+    ([], "'omega': expected at least 8 increasing, positive, finite frequencies .*got 0 values"),
+    (np.r_[np.logspace(-2, 3, 20), np.nan], "'omega': .* with NaN or inf"),
+])
+def test_empty_or_nan_grids_are_named(grid, message):
+    Gn, W1, W2 = _models("thesis-g2r", "thesis-w1", "thesis-w2")
+    with pytest.raises(ConfigError, match=message):
+        design_rilc(Gn, W1, W2, omega=grid)
+    with pytest.raises(ConfigError, match=message.replace("omega", "omega_check")):
+        design_rilc(Gn, W1, W2, omega_check=grid)
+
+
+def test_a_digital_grid_must_stay_below_nyquist():
+    Gn, W1, W2 = _models("thesis-g2r", "thesis-w1", "thesis-w2")
+    with pytest.raises(ConfigError, match="'omega': a digital design's frequencies lie below the Nyquist frequency "
+                                          "785.398 rad/s; the grid ends at 1000"):
+        design_rilc(Gn, W1, W2, dt=0.004, omega=np.logspace(-2, 3, 50))
+
+
+# ----- the digital design (issue 9) -----------------------------------------------------------
+
+DT = 0.004
+
+
+def _unit_circle_rp(Cd, Gn, W1, W2, dt, points=200001):
+    """|W1(z) S(z)| + |W2(z) T(z)| on a dense linear grid up to Nyquist, from python-control's own
+    c2d (ZOH plant, Tustin weights) and evaluation: shares nothing with robust.performance."""
+    w = np.linspace(1e-3, np.pi / dt, points)
+    z = np.exp(1j * w * dt)
+    Gd = control.c2d(Gn, dt, "zoh")
+    W1d, W2d = control.c2d(W1, dt, "tustin"), control.c2d(W2, dt, "tustin")
+    L = control.ss(Cd)(z) * Gd(z)
+    return w, np.abs(W1d(z) / (1 + L)) + np.abs(W2d(z) * L / (1 + L)), np.abs(1 + L)
+
+
+def test_digital_design_meets_the_issue_9_acceptance(thesis_digital_design):
+    design = thesis_digital_design
+    Cd = design.controller
+    assert design.dt == DT and Cd.dt == DT and design.full.dt == DT
+    assert Cd.nstates <= 4 and design.reduced_order == Cd.nstates
+    Gn, W1, W2, G5 = _models("thesis-g2r", "thesis-w1", "thesis-w2", "thesis-g2")
+    w, rp, distance = _unit_circle_rp(Cd, Gn, W1, W2, DT)
+    # grid step 0.004 rad/s against peaks of width > 10 rad/s: the sampled maximum is within 1e-6
+    assert rp.max() <= 0.600
+    assert design.mu_peak == pytest.approx(rp.max(), rel=1e-5)
+    assert np.min(distance) >= 0.5
+    for plant in (Gn, G5):   # (4.11) and (4.5), closed by python-control's feedback
+        poles = control.feedback(control.ss(Cd) * control.c2d(plant, DT, "zoh"), 1).poles()
+        assert np.max(np.abs(poles)) < 1.0
+
+
+def test_digital_design_record(thesis_digital_design):
+    design = thesis_digital_design
+    # the full controller's mu (the D-K check on the unit circle) and the direct formula agree
+    assert design.synthesis.mu_peak_check == pytest.approx(design.mu_peak_full, rel=1e-6)
+    assert design.synthesis.omega_check[-1] == pytest.approx(np.pi / DT)
+    assert design.synthesis.controller.dt == DT and design.Q.dt == DT
+    assert np.all(np.abs(design.performance.closed_loop_poles) < 1)
+    assert design.mu_peak <= design.mu_peak_full * (1 + design.reduce_rtol)
+    for tried in design.reductions[:-1]:
+        assert not tried.stabilizing or tried.peak > design.mu_peak_full * (1 + design.reduce_rtol)
+    G, V1, V2, F = design.loop_systems()
+    assert G.dt == DT and V1.dt == DT and F is None
+    back = RilcDesign.from_dict(json.loads(json.dumps(design.to_dict())))
+    assert back.dt == DT and back.controller.dt == DT and back.mu_peak == design.mu_peak
