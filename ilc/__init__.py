@@ -1,8 +1,11 @@
 """The ILC simulator: robust ILC trials, classical ILC laws, the 2-DOF manipulator, adaptive ILC."""
 
-from .sampled import HOLDS, FiniteResponse, SampledLoop, finite_response, hold_equivalent, loop_poles, sampled_loop
+from .sampled import (
+    HOLDS, FiniteResponse, RigEffects, SampledLoop, digital_loop, finite_response, hold_equivalent, loop_poles,
+    rig_trial, sampled_loop,
+)
 from .norms import rms, sup
-from .robust_ilc import Contraction, RobustILCResult, frequency_contraction, limit_error, robust_ilc
+from .robust_ilc import Contraction, RobustILCResult, check_memory, frequency_contraction, limit_error, robust_ilc
 from .classical import (
     ClassicalILCResult, UpdateLaw, classical_ilc, contraction_factor, d_type, initial_error_limit, pd_type, pid_type,
 )
@@ -29,6 +32,9 @@ __all__ = [
     "hold_equivalent",
     "loop_poles",
     "sampled_loop",
+    "digital_loop",
+    "RigEffects",
+    "rig_trial",
     "Contraction",
     "RobustILCResult",
     "frequency_contraction",
@@ -36,6 +42,7 @@ __all__ = [
     "rms",
     "sup",
     "robust_ilc",
+    "check_memory",
     "MonteCarloResult",
     "monte_carlo",
     "random_delta",

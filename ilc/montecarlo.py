@@ -31,8 +31,8 @@ from ._checks import (
     check_reference,
 )
 from .norms import rms
-from .robust_ilc import _trials
-from .sampled import HOLDS, finite_response, hold_equivalent, loop_poles, sampled_loop
+from .robust_ilc import _learning, _trials, check_memory
+from .sampled import HOLDS, digital_loop, finite_response, hold_equivalent, is_discrete, loop_poles, sampled_loop
 
 __all__ = ["MonteCarloResult", "random_delta", "monte_carlo"]
 
@@ -154,7 +154,9 @@ def monte_carlo(nominal, controller, W1, W2, reference, dt: float, iterations: i
     Parameters
     ----------
     nominal, controller, W1, W2 : python-control systems
-        Gn, C, the learning filter and the uncertainty weight (5.10).
+        Gn, C, the learning filter and the uncertainty weight (5.10). A discrete C (the
+        exported controller) runs in its digital loop, W1 as its learning law (as for
+        :func:`ilc.robust_ilc`).
     reference, dt, iterations, filter, hold
         As for :func:`ilc.robust_ilc`.
     samples : int
@@ -170,17 +172,25 @@ def monte_carlo(nominal, controller, W1, W2, reference, dt: float, iterations: i
     reference, dt = check_reference(reference), check_dt(dt)
     K, N = check_iterations(iterations), check_iterations(samples, "samples")
     check_choice(hold, "hold", HOLDS)
-    Gn, C = check_continuous_siso(nominal, "nominal"), check_continuous_siso(controller, "controller")
-    W1, W2 = check_learning_filter(W1), check_continuous_siso(W2, "W2")
-    F = None if filter is None else check_continuous_siso(filter, "filter")
+    check_memory(K, reference.size)
+    Gn, W2 = check_continuous_siso(nominal, "nominal"), check_continuous_siso(W2, "W2")
+    digital = is_discrete(controller)
+    C = controller if digital else check_continuous_siso(controller, "controller")
+    F = None if filter is None or digital else check_continuous_siso(filter, "filter")
     orders = [int(o) for o in orders]
     if not orders or any(o not in ORDERS for o in orders):
         raise ConfigError(f"'orders' = {orders!r}: expected a non-empty selection of {ORDERS}")
     rng = np.random.default_rng(seed)
     draws = [random_delta(rng, orders[i % len(orders)]) for i in range(N)]
-    learn = finite_response(W1, dt, reference.size, hold)
     omega = np.logspace(-3, np.log10(np.pi / dt), 400)
-    w1_d = freqresp(hold_equivalent(W1, dt, hold), omega)[:, 0, 0]
+    if digital:
+        law = _learning(W1, dt)
+        F = filter
+        learn, w1_d = (lambda u: law.update(np.zeros_like(u), u)), freqresp(law.implementation, omega)[:, 0, 0]
+    else:
+        W1 = check_learning_filter(W1)
+        response = finite_response(W1, dt, reference.size, hold)
+        learn, w1_d = (lambda u: response(u)[:, 0]), freqresp(hold_equivalent(W1, dt, hold), omega)[:, 0, 0]
     rows = [_sample(perturbed_plant(Gn, W2, delta), C, F, learn, reference, dt, K, hold, omega, w1_d, rtol)
             for delta, _ in progress(draws, desc="Monte Carlo", unit="Delta")]
     columns = list(zip(*rows))
@@ -194,9 +204,15 @@ def monte_carlo(nominal, controller, W1, W2, reference, dt: float, iterations: i
 
 def _sample(G, C, F, learn, reference, dt, K, hold, omega, w1_d, rtol):
     """(rms history, stable, converged, monotone, max rise, contraction peak) of one Delta."""
-    if loop_poles(G, C, filter=F).real.max() >= 0:
+    if is_discrete(C):
+        poles = loop_poles(G, C, filter=F)
+        if poles.size and np.abs(poles).max() >= 1:
+            return np.full(K, np.nan), False, False, False, np.nan, np.nan
+        loop = digital_loop(G, C, dt, reference.size, filter=F)
+    elif loop_poles(G, C, filter=F).real.max() >= 0:
         return np.full(K, np.nan), False, False, False, np.nan, np.nan
-    loop = sampled_loop(G, C, dt, reference.size, filter=F, hold=hold)
+    else:
+        loop = sampled_loop(G, C, dt, reference.size, filter=F, hold=hold)
     errors, _, _ = _trials(loop, learn, reference, K, show=False)
     history = rms(errors)
     rise = np.diff(history) / history[0] if K > 1 else np.zeros(1)

@@ -6,6 +6,17 @@ fixed point is the limit error (5.2),
 e_inf = L^-1{(1 - W1) / (1 - W1 + F C G) Y_d}, and the map V_k -> V_{k+1} contracts at
 frequency w by |W1 S_G(jw)|, S_G = 1 / (1 + F C G) the sensitivity of the *true* loop:
 where that factor exceeds 1, error content grows from trial to trial.
+
+A discrete controller (the exported one) is simulated in its digital loop (:func:`ilc.digital_loop`):
+the continuous plant between the DAC's zero-order hold and the encoder's sampler, the learning law
+by the exported coefficients (W1 by Tustin, :func:`robust.learning_law`), and the limit is the
+fixed point of that sampled-data trial map, e_inf = (1 - W1_d)/(1 - W1_d + F_d C_d G_d) y_d at the
+samples (on a finite horizon from rest the lifted trial operators are lower-triangular Toeplitz
+and commute, so this is the horizon's fixed point exactly). With the rig's effects (encoder
+quantization, measurement noise, command saturation) the trials run sample by sample
+(:func:`ilc.rig_trial`); with saturation the learning law sees the command actually applied,
+V_{k+1} = W1 sat(V_k + U_k), the usual anti-windup of ILC: learning from commands the actuator
+never delivered makes V grow without bound wherever the reference asks for more.
 """
 
 from __future__ import annotations
@@ -16,9 +27,10 @@ import control
 import numpy as np
 
 from ilcbase.artifacts import decode_system, encode_system
-from ilcbase.errors import ModelError
+from ilcbase.errors import ConfigError, ModelError
 from ilcbase.lti import as_statespace, freqresp
 from ilcbase.progress import progress
+from robust import LearningLaw, learning_law
 
 from ._checks import (
     check_choice,
@@ -29,9 +41,15 @@ from ._checks import (
     check_reference,
 )
 from .norms import rms, sup
-from .sampled import HOLDS, _balanced, finite_response, hold_equivalent, sampled_loop
+from .sampled import (
+    HOLDS, RigEffects, _balanced, digital_loop, finite_response, hold_equivalent, is_discrete, rig_trial, sampled_loop,
+)
 
-__all__ = ["Contraction", "RobustILCResult", "robust_ilc", "limit_error", "frequency_contraction"]
+__all__ = ["Contraction", "RobustILCResult", "robust_ilc", "limit_error", "frequency_contraction", "check_memory"]
+
+# Refuse a run whose trial records (errors, inputs, learned inputs: 3 x K x N doubles) would
+# take more than this fraction of the machine's memory.
+_MEMORY_FRACTION = 0.5
 
 
 @dataclass(frozen=True)
@@ -42,8 +60,9 @@ class Contraction:
     ----------
     omega : ndarray
         Frequencies, rad/s (up to the Nyquist frequency pi/dt).
-    continuous : ndarray
-        |W1(jw) S_G(jw)| of the continuous loop.
+    continuous : ndarray or None
+        |W1(jw) S_G(jw)| of the continuous loop; None for a digital controller (no continuous
+        loop exists).
     sampled : ndarray
         |W1_d S_d(e^{jw dt})| of the sampled loop the simulator runs (hold of V, W1 and S).
     peak, peak_omega : float
@@ -65,7 +84,8 @@ class Contraction:
 
     @classmethod
     def from_dict(cls, d: dict) -> "Contraction":
-        return cls(np.asarray(d["omega"]), np.asarray(d["continuous"]), np.asarray(d["sampled"]),
+        continuous = None if d["continuous"] is None else np.asarray(d["continuous"])
+        return cls(np.asarray(d["omega"]), continuous, np.asarray(d["sampled"]),
                    float(d["peak"]), float(d["peak_omega"]), [list(map(float, b)) for b in d["growing"]])
 
 
@@ -86,15 +106,17 @@ class RobustILCResult:
     rms, sup : ndarray, shape (K,)
         Norms of sec. 5.5 of each trial's error.
     limit_error : ndarray (N,) or None
-        e_inf of (5.2), simulated in continuous time independently of the trials; None when
-        (1 - W1 + F C G) has zeros in the closed right half-plane, where (5.2) has no
-        stable meaning.
+        e_inf of (5.2), simulated independently of the trials: in continuous time for a
+        continuous controller, at the samples for a digital one (the fixed point of the
+        sampled-data trial map; with rig effects, that of the linear loop); None when
+        (1 - W1 + F C G) has unstable zeros, where (5.2) has no stable meaning.
     limit_rms, limit_sup : float or None
         Norms of ``limit_error``.
     contraction : Contraction
         |W1 S_G| per frequency of the true loop.
     stability_margin : float
-        -max Re(pole) of the true closed loop, 1/s (> 0: the loop is stable).
+        -max Re(pole) of the true closed loop, 1/s; 1 - max |z| for a digital loop (> 0: the
+        loop is stable).
     monotone : bool
         Whether the RMS sequence never increases (to 1e-12 relative).
     final_change : float or None
@@ -102,7 +124,15 @@ class RobustILCResult:
     diagnosis : str
         What the contraction and the limit mean for this run, in words.
     systems : dict of str to LTI
-        The plant, controller, W1 and filter (or None) that were simulated.
+        The plant, controller, W1 and filter (or None) that were simulated (for a digital
+        loop also "learning": W1 as run, discrete).
+    digital : bool
+        True when the controller ran as a discrete system in the sampled-data loop.
+    rig : RigEffects or None
+        Quantization, noise and saturation of the run (None: the linear loop).
+    saturated : ndarray (K,) or None
+        Fraction of each trial's samples at which the command saturated (None without
+        saturation).
     """
 
     dt: float
@@ -122,6 +152,9 @@ class RobustILCResult:
     final_change: float | None
     diagnosis: str
     systems: dict
+    digital: bool = False
+    rig: RigEffects | None = None
+    saturated: np.ndarray | None = None
 
     @property
     def iterations(self) -> int:
@@ -137,6 +170,8 @@ class RobustILCResult:
             "contraction": self.contraction.to_dict(), "stability_margin": self.stability_margin,
             "monotone": self.monotone, "final_change": self.final_change, "diagnosis": self.diagnosis,
             "systems": {k: (None if v is None else encode_system(v)) for k, v in self.systems.items()},
+            "digital": self.digital, "rig": None if self.rig is None else self.rig.to_dict(),
+            "saturated": None if self.saturated is None else self.saturated.tolist(),
         }
 
     @classmethod
@@ -151,11 +186,15 @@ class RobustILCResult:
             contraction=Contraction.from_dict(d["contraction"]), stability_margin=float(d["stability_margin"]),
             monotone=bool(d["monotone"]), final_change=d["final_change"], diagnosis=d["diagnosis"],
             systems={k: (None if v is None else decode_system(v, f"systems.{k}")) for k, v in d["systems"].items()},
+            digital=bool(d.get("digital", False)),
+            rig=None if d.get("rig") is None else RigEffects.from_dict(d["rig"]),
+            saturated=None if d.get("saturated") is None else np.asarray(d["saturated"], float),
         )
 
 
 def robust_ilc(plant, controller, W1, reference, dt: float, iterations: int = 30, *, filter=None,
-               hold: str = "zoh", omega=None) -> RobustILCResult:
+               hold: str = "zoh", omega=None, quantization: float | None = None, noise: float | None = None,
+               saturation: float | None = None, seed: int = 0) -> RobustILCResult:
     """Simulate K trials of the robust ILC scheme of fig. 5.2 exactly.
 
     Parameters
@@ -164,9 +203,13 @@ def robust_ilc(plant, controller, W1, reference, dt: float, iterations: int = 30
         The true plant G: Gn, a perturbed (1 + Delta W2) Gn (``robust.perturbed_plant``), or
         a higher-order "truth" such as (4.5). Continuous time.
     controller : TransferFunction or StateSpace
-        Feedback controller C, continuous time.
-    W1 : TransferFunction, StateSpace or float
-        Learning filter: proper, stable (W1 = 1 is the boundary case of sec. 5.5).
+        Feedback controller C: continuous, or discrete with sample time ``dt`` (the exported
+        controller, e.g. ``robust.read_export(path).implementation``: then the digital loop
+        is simulated, see the module notes).
+    W1 : TransferFunction, StateSpace, float or robust.LearningLaw
+        Learning filter: proper, stable (W1 = 1 is the boundary case of sec. 5.5),
+        continuous; with a digital controller it runs as :func:`robust.learning_law` makes
+        it, or as a given ``LearningLaw`` (the export's, ``robust.read_learning``).
     reference : array_like, shape (N,)
         y_d(n dt), n = 0..N-1 (the thesis: 100 sin(0.1571 t), y_d(0) = 0).
     dt : float
@@ -174,11 +217,18 @@ def robust_ilc(plant, controller, W1, reference, dt: float, iterations: int = 30
     iterations : int
         Number of trials K.
     filter : TransferFunction or StateSpace, optional
-        Implementation low-pass F of sec. 5.6, in series with C.
+        Implementation low-pass F of sec. 5.6, in series with C (run digitally, by Tustin,
+        with a digital controller).
     hold : {"zoh", "foh"}
-        Hold of V and W1 (see :mod:`ilc.sampled`); y_d is always interpolated linearly.
+        Hold of V and W1 (see :mod:`ilc.sampled`); y_d is always interpolated linearly. A
+        digital loop holds its command by the DAC: "zoh" only.
     omega : array_like, optional
         Frequencies for the contraction factor; default 2000 points from 1e-3 rad/s to pi/dt.
+    quantization, noise, saturation : float, optional
+        Rig effects of a digital loop: encoder resolution (deg), measurement noise standard
+        deviation (deg), DAC limit (V) (see :class:`ilc.RigEffects`).
+    seed : int
+        Seed of the measurement noise.
 
     Returns
     -------
@@ -187,17 +237,122 @@ def robust_ilc(plant, controller, W1, reference, dt: float, iterations: int = 30
     reference = check_reference(reference)
     dt, K = check_dt(dt), check_iterations(iterations)
     check_choice(hold, "hold", HOLDS)
+    check_memory(K, reference.size)
+    effects = RigEffects(quantization, noise, saturation, seed)
+    G = check_continuous_siso(plant, "plant")
+    if is_discrete(controller):
+        return _digital_run(G, controller, W1, reference, dt, K, filter, hold, omega, effects)
+    if effects.active:
+        raise ConfigError("'quantization', 'noise' and 'saturation' are effects of the digital loop: give the "
+                          "discrete controller that runs on the rig (e.g. robust.read_export(path).implementation)")
     W1 = check_learning_filter(W1)
-    G, C = check_continuous_siso(plant, "plant"), check_continuous_siso(controller, "controller")
+    C = check_continuous_siso(controller, "controller")
     F = None if filter is None else check_continuous_siso(filter, "filter")
     loop = sampled_loop(G, C, dt, reference.size, filter=F, hold=hold)
     learn = finite_response(W1, dt, reference.size, hold)
-    errors, inputs, learned = _trials(loop, learn, reference, K)
+    errors, inputs, learned = _trials(loop, lambda u: learn(u)[:, 0], reference, K)
     omega = _default_omega(dt) if omega is None else np.asarray(omega, float)
     contraction = frequency_contraction(G, C, W1, omega, filter=F, dt=dt, hold=hold, loop=loop)
     limit = _limit_or_none(G, C, W1, reference, dt, F)
     return _result(dt, hold, reference, errors, inputs, learned, limit, contraction, loop,
                    {"plant": G, "controller": C, "W1": W1, "filter": F})
+
+
+def check_memory(iterations: int, samples: int, arrays: int = 3) -> None:
+    """Refuse, before allocating, a run whose trial records would not fit in memory.
+
+    ``arrays`` records of ``iterations`` x ``samples`` doubles are kept; the run is refused
+    when they would take more than half of the machine's physical memory.
+    """
+    needed = 8.0 * arrays * iterations * samples
+    available = _physical_memory()
+    if needed > _MEMORY_FRACTION * available:
+        raise ConfigError(
+            f"'iterations' = {iterations} trials of {samples} samples need about {_bytes(needed)} for the trial "
+            f"records ({arrays} x iterations x samples doubles), more than half of this machine's "
+            f"{_bytes(available)}: use fewer iterations or a shorter trial"
+        )
+
+
+def _physical_memory() -> float:
+    import os
+
+    try:
+        return float(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, ValueError, OSError):
+        return 16.0 * 2**30   # no sysconf: assume a 16 GiB machine
+
+
+def _bytes(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB"):
+        if n < 1024 or unit == "TiB":
+            return f"{n:.3g} {unit}"
+        n /= 1024
+    return f"{n:.3g} TiB"
+
+
+def _digital_run(G, controller, W1, reference, dt, K, filter, hold, omega, effects) -> RobustILCResult:
+    """The trials of a discrete controller in its sampled-data loop (linear or with rig effects)."""
+    if hold != "zoh":
+        raise ConfigError(f"'hold' = {hold!r}: a digital controller's command is held by the DAC; use 'zoh'")
+    law = _learning(W1, dt)
+    loop = digital_loop(G, controller, dt, reference.size, filter=filter)
+    if effects.active:
+        errors, inputs, learned, saturated = _rig_trials(loop, law, reference, K, effects)
+    else:
+        errors, inputs, learned = _trials(loop, lambda u: law.update(np.zeros_like(u), u), reference, K)
+        saturated = None
+    omega = _default_omega(dt) if omega is None else np.asarray(omega, float)
+    s_d = freqresp(loop.discrete, omega)[:, 1, 0]
+    sampled = np.abs(freqresp(law.implementation, omega)[:, 0, 0] * s_d)
+    i = int(np.argmax(sampled))
+    contraction = Contraction(omega, None, sampled, float(sampled[i]), float(omega[i]), _bands(omega, sampled > 1.0))
+    limit = _digital_limit(loop, law, reference)
+    systems = {"plant": G, "controller": controller, "W1": law.continuous,
+               "filter": filter, "learning": law.implementation}
+    return _result(dt, "zoh", reference, errors, inputs, learned, limit, contraction, loop, systems,
+                   rig=effects if effects.active else None, saturated=saturated)
+
+
+def _learning(W1, dt) -> LearningLaw:
+    if isinstance(W1, LearningLaw):
+        if not np.isclose(W1.dt, dt, rtol=1e-12, atol=0):
+            raise ModelError(f"'W1': the learning law was exported for dt = {W1.dt:g} s, the trials run at {dt:g} s")
+        return W1
+    return learning_law(check_learning_filter(W1), dt)
+
+
+def _rig_trials(loop, law, reference, K, effects):
+    """Trials sample by sample; V_{k+1} = W1 u_k with u_k the applied (saturated) command."""
+    n = reference.size
+    errors, inputs, learned = (np.empty((K, n)) for _ in range(3))
+    saturated = np.zeros(K) if effects.saturation is not None else None
+    rng = np.random.default_rng(effects.seed)
+    V = np.zeros(n)
+    for k in progress(range(K), desc="ILC trials (rig)", unit="trial"):
+        noise = None if effects.noise is None else effects.noise * rng.standard_normal(n)
+        errors[k], inputs[k] = rig_trial(loop, reference, V, effects, noise)
+        learned[k] = V
+        if saturated is not None:
+            saturated[k] = float(np.mean(np.abs(inputs[k]) >= effects.saturation))
+        V = law.update(np.zeros(n), inputs[k])
+    return errors, inputs, learned, saturated
+
+
+def _digital_limit(loop, law, reference):
+    """e_inf = (1 - W1_d)/(1 - W1_d + F_d C_d G_d) y_d at the samples, by python-control's discrete
+    simulation (independent of the trial kernels); None when that system is unstable."""
+    Gd, Kd = loop.parts
+    one = control.ss([], [], [], [[1.0]], loop.dt)
+    W = law.implementation
+    if np.allclose(freqresp(one - W, [0.0, 1.0, 100.0])[:, 0, 0], 0.0, atol=1e-14):
+        return np.zeros_like(reference)  # W1 = 1: the limit is identically zero
+    H = control.feedback(one, Kd * Gd - W) * (one - W)
+    p = np.linalg.eigvals(H.A) if H.nstates else np.zeros(0)
+    if p.size and np.abs(p).max() >= 1.0:
+        return None
+    t = np.arange(reference.size) * loop.dt
+    return np.asarray(control.forced_response(H, t, reference).outputs, float).reshape(-1)
 
 
 def limit_error(plant, controller, W1, reference, dt: float, *, filter=None) -> np.ndarray:
@@ -236,6 +391,7 @@ def frequency_contraction(plant, controller, W1, omega, *, filter=None, dt: floa
 
 
 def _trials(loop, learn, reference: np.ndarray, K: int, show: bool = True):
+    """Linear trials; ``learn(u)`` maps a trial's total input V_k + U_k to V_{k+1}."""
     n = reference.size
     from_reference = loop.reference(reference)
     errors, inputs, learned = (np.empty((K, n)) for _ in range(3))
@@ -243,7 +399,7 @@ def _trials(loop, learn, reference: np.ndarray, K: int, show: bool = True):
     for k in progress(range(K), desc="ILC trials", unit="trial") if show else range(K):
         out = from_reference + loop.learned(V)
         errors[k], inputs[k], learned[k] = out[:, 0], out[:, 1], V
-        V = learn(out[:, 1])[:, 0]
+        V = learn(out[:, 1])
     return errors, inputs, learned
 
 
@@ -282,7 +438,8 @@ def _bands(omega: np.ndarray, mask: np.ndarray) -> list:
     return [[float(omega[a]), float(omega[b - 1])] for a, b in zip(edges[::2], edges[1::2])]
 
 
-def _result(dt, hold, reference, errors, inputs, learned, limit, contraction, loop, systems):
+def _result(dt, hold, reference, errors, inputs, learned, limit, contraction, loop, systems, rig=None,
+            saturated=None):
     norms_rms, norms_sup = rms(errors), sup(errors)
     K = errors.shape[0]
     change = None if K == 1 else float(rms(errors[-1] - errors[-2]) / max(norms_rms[0], 1e-300))
@@ -292,18 +449,28 @@ def _result(dt, hold, reference, errors, inputs, learned, limit, contraction, lo
     return RobustILCResult(
         dt=dt, hold=hold, reference=reference, errors=errors, inputs=inputs, learned=learned,
         rms=norms_rms, sup=norms_sup, limit_error=limit, limit_rms=limit_rms, limit_sup=limit_sup,
-        contraction=contraction, stability_margin=float(-loop.poles.real.max()) if loop.poles.size else np.inf,
-        monotone=monotone, final_change=change,
-        diagnosis=_diagnosis(norms_rms, limit_rms, contraction), systems=systems,
+        contraction=contraction, stability_margin=loop.stability_margin, monotone=monotone, final_change=change,
+        diagnosis=_diagnosis(norms_rms, limit_rms, contraction, rig, saturated), systems=systems,
+        digital=loop.digital, rig=rig, saturated=saturated,
     )
 
 
-def _diagnosis(norms_rms, limit_rms, c: Contraction) -> str:
+def _diagnosis(norms_rms, limit_rms, c: Contraction, rig=None, saturated=None) -> str:
     best = int(np.argmin(norms_rms))
     text = [f"RMS error {norms_rms[0]:.4g} at trial 1, {norms_rms[-1]:.4g} at trial {norms_rms.size}"
             f" (lowest {norms_rms[best]:.4g} at trial {best + 1})."]
     if limit_rms is not None:
-        text.append(f"The limit (5.2) has RMS {limit_rms:.4g}.")
+        which = "of the linear digital loop " if rig is not None else ""
+        text.append(f"The limit (5.2) {which}has RMS {limit_rms:.4g}.")
+    if rig is not None:
+        effects = ", ".join(f"{name} {getattr(rig, name):g}" for name in ("quantization", "noise", "saturation")
+                            if getattr(rig, name) is not None)
+        text.append(f"Rig effects: {effects}.")
+        if saturated is not None and saturated[-1] > 0:
+            text.append(f"The command saturated in {100 * saturated[-1]:.3g} % of the last trial's samples; "
+                        "the learning law learned from the applied command.")
+        text.append("The contraction below is that of the linear loop; the effects add what it cannot remove "
+                    "(noise, rounding) and, where the command saturates, what the actuator cannot deliver.")
     if c.peak < 1.0:
         text.append(f"The contraction |W1 S_G| of the true loop stays below 1 (peak {c.peak:.4g} at "
                     f"{c.peak_omega:.4g} rad/s), so the learned input converges to its fixed point.")

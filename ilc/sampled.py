@@ -10,10 +10,18 @@ samples (Franklin, Powell & Workman, *Digital Control of Dynamic Systems*, sec. 
 FOH equivalent). A trial is then a causal convolution with the Markov parameters of that
 discrete system, computed once, and evaluated by FFT: exact to rounding, with no time step
 other than the sampling itself.
+
+A digital controller (the exported one, discrete at dt) makes the whole loop discrete at the
+samples: the plant between the DAC's zero-order hold and the encoder's sampler is its ZOH
+equivalent, and only the samples of y_d matter (:func:`digital_loop`). With the rig's
+nonlinearities, encoder quantization, measurement noise and command saturation
+(:class:`RigEffects`), the loop is simulated sample by sample by the same state-space
+recursions (:func:`rig_trial`).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import control
@@ -21,13 +29,15 @@ import numpy as np
 import scipy.fft
 import scipy.linalg
 
-from ilcbase.errors import ModelError
-from ilcbase.lti import as_statespace
+from ilcbase.errors import ConfigError, ModelError
+from ilcbase.lti import as_lti, as_statespace, check_siso, sample_time
+from robust import tustin
 
 from ._checks import check_choice, check_continuous_siso, check_dt
 
 __all__ = [
-    "HOLDS", "FiniteResponse", "SampledLoop", "finite_response", "hold_equivalent", "loop_poles", "sampled_loop",
+    "HOLDS", "FiniteResponse", "SampledLoop", "RigEffects", "finite_response", "hold_equivalent", "loop_poles",
+    "sampled_loop", "digital_loop", "rig_trial",
 ]
 
 HOLDS = ("zoh", "foh")
@@ -91,7 +101,13 @@ class SampledLoop:
     discrete : control.StateSpace
         Hold equivalent from V to (e, u), for sampled frequency responses.
     poles : ndarray
-        Poles of the continuous closed loop (all in the open left half-plane).
+        Poles of the closed loop, all stable: in s (open left half-plane) for a continuous
+        controller, in z (open unit disc) for a digital one.
+    digital : bool
+        True when the controller is discrete (:func:`digital_loop`).
+    parts : tuple of control.StateSpace or None
+        For a digital loop, (ZOH plant, discrete controller with its filter) at ``dt``: what
+        :func:`rig_trial` runs sample by sample.
     """
 
     dt: float
@@ -100,6 +116,15 @@ class SampledLoop:
     learned: FiniteResponse
     discrete: control.StateSpace
     poles: np.ndarray
+    digital: bool = False
+    parts: tuple | None = None
+
+    @property
+    def stability_margin(self) -> float:
+        """-max Re(p) (1/s) of a continuous loop, 1 - max |z| of a digital one (> 0: stable)."""
+        if not self.poles.size:
+            return float("inf")
+        return float(1.0 - np.abs(self.poles).max()) if self.digital else float(-self.poles.real.max())
 
 
 def hold_equivalent(sys, dt: float, hold: str = "zoh") -> control.StateSpace:
@@ -172,9 +197,208 @@ def sampled_loop(plant, controller, dt: float, n: int, *, filter=None, hold: str
 
 
 def loop_poles(plant, controller, *, filter=None) -> np.ndarray:
-    """Poles of the continuous trial loop u = F C e + V, e = y_d - G u (stable: all Re < 0)."""
-    closed = _loop(plant, controller, filter)
+    """Poles of the trial loop u = F C e + V, e = y_d - G u: in s for a continuous controller
+    (stable: all Re < 0), in z for a discrete one, with the ZOH plant at its sample time
+    (stable: all |z| < 1)."""
+    if is_discrete(controller):
+        dt = sample_time(controller)
+        closed = _digital_closed_loop(plant, controller, dt, filter)[0]
+    else:
+        closed = _loop(plant, controller, filter)
     return np.linalg.eigvals(closed.A) if closed.nstates else np.zeros(0, complex)
+
+
+def is_discrete(sys) -> bool:
+    """True for a discrete-time system with states (a static gain fits either time base)."""
+    sys = as_lti(sys)
+    return bool(sys.nstates if isinstance(sys, control.StateSpace) else np.asarray(sys.poles()).size) \
+        and control.isdtime(sys, strict=True)
+
+
+def digital_loop(plant, controller, dt: float, n: int, *, filter=None) -> SampledLoop:
+    """The trial loop with a digital controller, exactly at the samples.
+
+    The controller C (and a filter F in series with it) runs at ``dt``; the continuous plant
+    sits between the DAC (zero-order hold) and the encoder (sampler), i.e. it is its ZOH
+    equivalent at the samples. Inputs: y_d and V at the samples; outputs e and u = F C e + V.
+
+    Parameters
+    ----------
+    plant : TransferFunction or StateSpace
+        Continuous plant G.
+    controller : StateSpace or TransferFunction
+        Discrete controller with sample time ``dt`` (e.g. the exported sections'
+        :func:`robust.sos_statespace`).
+    dt : float
+        Sample time, s.
+    n : int
+        Samples per trial.
+    filter : TransferFunction or StateSpace, optional
+        Discrete at ``dt``, or continuous (then discretized by Tustin, as the export does).
+
+    Raises
+    ------
+    ModelError
+        If the controller is not discrete at ``dt``, the loop is ill-posed, or unstable
+        (largest |z| named).
+    """
+    dt = check_dt(dt)
+    closed, parts = _digital_closed_loop(plant, controller, dt, filter)
+    p = np.linalg.eigvals(closed.A) if closed.nstates else np.zeros(0, complex)
+    if p.size and np.abs(p).max() >= 1.0:
+        worst = p[np.argmax(np.abs(p))]
+        raise ModelError(
+            f"the digital loop of controller and plant is unstable at dt = {dt:g} s (closed-loop pole at "
+            f"z = {worst:.6g}, |z| = {abs(worst):.6g}); the error would diverge within a trial, so no learning "
+            "law can converge"
+        )
+    A, B, C, D = closed.A, closed.B, closed.C, closed.D
+    empty = np.zeros((n, 2, 1))
+    return SampledLoop(
+        dt=dt, hold="zoh",
+        reference=FiniteResponse(_markov(A, B[:, :1], C, D[:, :1], n), empty),
+        learned=FiniteResponse(_markov(A, B[:, 1:], C, D[:, 1:], n), empty),
+        discrete=control.ss(A, B[:, 1:], C, D[:, 1:], dt), poles=p, digital=True, parts=parts,
+    )
+
+
+def _digital_closed_loop(plant, controller, dt, filter):
+    G = check_continuous_siso(plant, "plant")
+    K = _digital_controller(controller, dt, filter)
+    Gd = hold_equivalent(G, dt, "zoh")
+    closed = _closed_loop(Gd, K)
+    return control.ss(closed.A, closed.B, closed.C, closed.D, dt), (Gd, K)
+
+
+def _digital_controller(controller, dt, filter) -> control.StateSpace:
+    C = as_statespace(check_siso(as_lti(controller, "controller"), "controller"), "controller")
+    if not is_discrete(C) or not math.isclose(sample_time(C), dt, rel_tol=1e-12):
+        raise ModelError(f"'controller': expected a discrete controller with sample time dt = {dt:g} s, "
+                         f"got dt = {C.dt}")
+    if filter is None:
+        return C
+    F = as_statespace(check_siso(as_lti(filter, "filter"), "filter"), "filter")
+    if is_discrete(F):
+        if not math.isclose(sample_time(F), dt, rel_tol=1e-12):
+            raise ModelError(f"'filter' is discrete with dt = {F.dt}, but the controller runs at dt = {dt:g} s")
+    else:
+        F = tustin(F, dt, name="filter")   # run digitally beside the controller, as exported
+    return control.ss(*_series(F, C), dt)
+
+
+def _series(F, C):
+    """(A, B, C, D) of F after C (u = F C e), discrete, states: C's then F's."""
+    n_c, n_f = C.nstates, F.nstates
+    A = np.block([[C.A, np.zeros((n_c, n_f))], [F.B @ C.C, F.A]])
+    B = np.vstack([C.B, F.B @ C.D])
+    return A, B, np.hstack([F.D @ C.C, F.C]), F.D @ C.D
+
+
+@dataclass(frozen=True)
+class RigEffects:
+    """Nonlinearities of the rig in the digital loop (all None: the linear loop).
+
+    Attributes
+    ----------
+    quantization : float or None
+        Encoder resolution (deg): the controller sees the measured angle rounded to a multiple.
+    noise : float or None
+        Standard deviation (deg) of Gaussian measurement noise, added before the encoder rounds.
+    saturation : float or None
+        DAC limit (V): the command applied to the plant is clipped to +-saturation.
+    seed : int
+        Seed of the noise (``numpy.random.default_rng``); each trial draws its own noise.
+    """
+
+    quantization: float | None = None
+    noise: float | None = None
+    saturation: float | None = None
+    seed: int = 0
+
+    def __post_init__(self):
+        for name in ("quantization", "noise", "saturation"):
+            value = getattr(self, name)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float, np.floating))
+                                      or not (math.isfinite(value) and value > 0)):
+                raise ConfigError(f"'{name}' = {value!r}: expected a positive number or None")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ConfigError(f"'seed' = {self.seed!r}: expected a nonnegative integer")
+
+    @property
+    def active(self) -> bool:
+        return any(getattr(self, n) is not None for n in ("quantization", "noise", "saturation"))
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+    @classmethod
+    def from_dict(cls, record: dict) -> "RigEffects":
+        return cls(**record)
+
+
+def rig_trial(loop: SampledLoop, reference: np.ndarray, learned: np.ndarray, effects: RigEffects,
+              noise: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """One trial of a digital loop with the rig's nonlinearities, sample by sample.
+
+    At sample n the encoder reads m = q(y + noise) (q: rounding to ``quantization``), the
+    controller computes U = F C (y_d - m), the DAC applies u = sat(U + V) and the ZOH plant
+    advances. With a biproper plant model (feedthrough D_G) the reading depends on the
+    command of the same sample: the loop equation is solved exactly without quantization
+    (u = sat(b - D_C D_G u) has one solution when 1 + D_C D_G > 0), and the rounding is then
+    applied to that consistent reading, so its effect on u is below |D_C D_G| of a count.
+
+    Returns
+    -------
+    (e, u) : ndarray, ndarray
+        The tracking error y_d - y of the true (noise-free) output, and the applied command.
+    """
+    if not loop.digital:
+        raise ModelError("rig effects need a digital loop (a discrete controller): see digital_loop")
+    Gd, K = loop.parts
+    step, read = _rig_matrices(Gd, K)
+    n = step.shape[0] - 2
+    dg, dk = float(Gd.D[0, 0]), float(K.D[0, 0])
+    q, limit = effects.quantization, effects.saturation
+    noise = np.zeros(reference.size) if noise is None else noise
+    errors, applied = [], []
+    # z = [plant state; controller state; this sample's command; controller input]; one matrix
+    # product per sample gives the next z and its (C_G x_G, C_K x_K): the recursion is the
+    # cost of a trial
+    advance = np.vstack([step, read @ step])
+    z, plant_free, free = np.zeros(n + 2), 0.0, 0.0
+    dot = np.dot
+    for yd, v, w in zip(reference.tolist(), learned.tolist(), noise.tolist()):
+        reading = plant_free + w
+        if dg:
+            u0 = (free + dk * (yd - reading) + v) / (1.0 + dk * dg)
+            reading += dg * (u0 if limit is None else min(max(u0, -limit), limit))
+        if q is not None:
+            reading = q * round(reading / q)
+        seen = yd - reading
+        u = free + dk * seen + v
+        if limit is not None:
+            u = min(max(u, -limit), limit)
+        errors.append(yd - (plant_free + dg * u))
+        applied.append(u)
+        z[n], z[n + 1] = u, seen
+        out = dot(advance, z)
+        z = out[:n + 2]
+        plant_free, free = out[n + 2:].tolist()
+    return np.array(errors), np.array(applied)
+
+
+def _rig_matrices(Gd, K):
+    """The one-step map of [x_G; x_K; u; e_seen] (last two rows zero: they are set each sample)
+    and the rows giving (C_G x_G, C_K x_K)."""
+    n_g, n_k = Gd.nstates, K.nstates
+    n = n_g + n_k
+    step = np.zeros((n + 2, n + 2))
+    step[:n_g, :n_g], step[n_g:n, n_g:n] = Gd.A, K.A
+    step[:n_g, n], step[n_g:n, n + 1] = Gd.B[:, 0], K.B[:, 0]
+    read = np.zeros((2, n + 2))
+    read[0, :n_g], read[1, n_g:n] = Gd.C[0], K.C[0]
+    return step, read
+    return errors, applied
 
 
 def _loop(plant, controller, filter) -> control.StateSpace:
@@ -186,7 +410,8 @@ def _loop(plant, controller, filter) -> control.StateSpace:
 
 
 def _closed_loop(G: control.StateSpace, K: control.StateSpace) -> control.StateSpace:
-    """Inputs (y_d, V), outputs (e, u) of e = y_d - G u, u = K e + V, solved for the D loop."""
+    """Inputs (y_d, V), outputs (e, u) of e = y_d - G u, u = K e + V, solved for the D loop
+    (the same algebra in continuous and in discrete time; the result carries no sample time)."""
     Ap, Bp, Cp, Dp = (np.asarray(M, float) for M in (G.A, G.B, G.C, G.D))
     Ac, Bc, Cc, Dc = (np.asarray(M, float) for M in (K.A, K.B, K.C, K.D))
     posed = 1.0 + Dp[0, 0] * Dc[0, 0]

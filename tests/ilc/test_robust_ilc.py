@@ -1,6 +1,7 @@
 import control
 import numpy as np
 import pytest
+import scipy.linalg
 
 from ilc.records import merge_arrays, split_arrays
 from ilc.norms import rms
@@ -178,3 +179,165 @@ def test_limit_5_2_without_a_stable_meaning(thesis, thesis_reference):
 def test_reference_must_be_numbers(thesis):
     with pytest.raises(DataError, match="'reference': expected an array of numbers"):
         robust_ilc(thesis["Gn"], thesis["C"], thesis["W1"], ["a", "b"], DT)
+
+
+# ----- the digital loop (issue 9): the exported controller and learning law ----------------------
+
+import ctypes  # noqa: E402
+import shutil  # noqa: E402
+import subprocess  # noqa: E402
+
+from ilc.sampled import RigEffects, digital_loop, rig_trial  # noqa: E402
+from robust import discretize, export_controller, learning_law  # noqa: E402
+
+COMPILER = shutil.which("cc") or shutil.which("gcc")
+
+
+@pytest.fixture(scope="module")
+def exported(thesis):
+    """The thesis controller exported at 4 ms, as the rig runs it (sections), and its learning law."""
+    return discretize(thesis["C"], DT), learning_law(thesis["W1"], DT)
+
+
+def _lifted_digital_fixed_point(G, controller, law, yd):
+    """V = T_w (T_uv V + T_ur y_d) solved as an N x N system from python-control's own discrete closed
+    loops (ZOH plant by c2d): independent of ilc.sampled and of the limit's transfer function."""
+    Gd = control.c2d(control.ss(G), DT, "zoh")
+    one = control.ss([], [], [], [[1.0]], DT)
+    S = control.feedback(one, controller * Gd)
+    n = yd.size
+    toeplitz = lambda sys: scipy.linalg.toeplitz(_pulse(sys, n), np.zeros(n))  # noqa: E731
+    T_w, T_uv, T_ur = toeplitz(law.system), toeplitz(S), toeplitz(controller * S)
+    V = np.linalg.solve(np.eye(n) - T_w @ T_uv, T_w @ (T_ur @ yd))
+    return toeplitz(S) @ yd - toeplitz(Gd * S) @ V
+
+
+def _pulse(sys, n):
+    pulse = np.zeros(n)
+    pulse[0] = 1.0
+    return np.asarray(control.forced_response(sys, np.arange(n) * DT, pulse).outputs).reshape(-1)
+
+
+def test_digital_trials_converge_to_the_digital_loops_fixed_point(thesis, exported, thesis_reference):
+    discrete, law = exported
+    yd = thesis_reference(DT)[:600]
+    run = robust_ilc(thesis["G_half"], discrete.implementation, law, yd, DT, 40)
+    assert run.digital and run.contraction.continuous is None and run.hold == "zoh"
+    fixed = _lifted_digital_fixed_point(thesis["G_half"], discrete.system, law, yd)
+    # the limit is the lifted fixed point (to the conditioning of the 600 x 600 solve) ...
+    assert rms(run.limit_error - fixed) <= 1e-8 * rms(fixed)
+    # ... and the trials reach it: the contraction peak 0.22 leaves 0.22^39 ~ 1e-26 of the start
+    assert rms(run.errors[-1] - fixed) <= 1e-8 * rms(fixed)
+    assert 0 < run.stability_margin < 0.01   # slow closed-loop pole near z = 1, inside the circle
+    assert run.systems["learning"].dt == DT
+
+
+def test_digital_and_continuous_limits_agree_at_4_ms_for_the_thesis_controller(thesis, exported, thesis_reference):
+    # The thesis controller is slow against 4 ms: its digital loop's limit is within 5 % of (5.2).
+    discrete, law = exported
+    yd = thesis_reference(DT)
+    digital = robust_ilc(thesis["G_half"], discrete.implementation, law, yd, DT, 30)
+    continuous = robust_ilc(thesis["G_half"], thesis["C"], thesis["W1"], yd, DT, 30)
+    assert digital.rms[-1] == pytest.approx(digital.limit_rms, rel=1e-6)
+    assert digital.limit_rms == pytest.approx(continuous.limit_rms, rel=0.05)
+
+
+@pytest.mark.parametrize("plant_key", ["G", "G_half"])   # (4.5) strictly proper; (1 + 0.5 W2) Gn biproper
+def test_rig_kernel_without_binding_effects_is_the_linear_loop(thesis, exported, thesis_reference, plant_key):
+    discrete, law = exported
+    yd = thesis_reference(DT)[:800]
+    linear = robust_ilc(thesis[plant_key], discrete.implementation, law, yd, DT, 3)
+    # a 1e9 V limit never binds; the loop equation with the plant's feedthrough is solved exactly
+    kernel = robust_ilc(thesis[plant_key], discrete.implementation, law, yd, DT, 3, saturation=1e9)
+    assert kernel.rig is not None and np.all(kernel.saturated == 0)
+    np.testing.assert_allclose(kernel.errors, linear.errors, rtol=0, atol=1e-9 * np.abs(linear.errors).max())
+    np.testing.assert_allclose(kernel.inputs, linear.inputs, rtol=0, atol=1e-9 * np.abs(linear.inputs).max())
+
+
+def test_rig_effects(thesis, exported, thesis_reference):
+    discrete, law = exported
+    yd = thesis_reference(DT)[:1000]
+    G, C = thesis["G_half"], discrete.implementation
+    linear = robust_ilc(G, C, law, yd, DT, 2)
+    coarse = robust_ilc(G, C, law, yd, DT, 2, quantization=0.05)
+    gap = rms(coarse.errors[-1] - linear.errors[-1])
+    assert 0 < gap < 0.05   # rounding to 0.05 deg: an error of the order of a count, not more
+    limited = robust_ilc(G, C, law, yd, DT, 3, saturation=2.0)
+    assert np.max(np.abs(limited.inputs)) <= 2.0 and limited.saturated[0] > 0
+    # anti-windup: V is learned from the applied command, so it stays within |W1| x the limit
+    assert np.max(np.abs(limited.learned)) <= 2.0 * (1 + 1e-12)
+    noisy = [robust_ilc(G, C, law, yd, DT, 2, noise=0.02, seed=s).errors for s in (1, 1, 2)]
+    np.testing.assert_array_equal(noisy[0], noisy[1])
+    assert not np.array_equal(noisy[0], noisy[2])
+    assert "saturated" in limited.diagnosis and limited.to_dict()["rig"]["saturation"] == 2.0
+
+
+def test_digital_result_round_trips(thesis, exported, thesis_reference):
+    discrete, law = exported
+    run = robust_ilc(thesis["G_half"], discrete.implementation, law, thesis_reference(DT)[:300], DT, 2,
+                     saturation=5.0, noise=0.01)
+    back = RobustILCResult.from_dict(merge_arrays(*split_arrays(run.to_dict())))
+    assert back.digital and back.rig == run.rig and back.contraction.continuous is None
+    np.testing.assert_array_equal(back.saturated, run.saturated)
+    np.testing.assert_array_equal(back.errors, run.errors)
+
+
+def test_digital_loop_errors(thesis, exported, thesis_reference):
+    discrete, law = exported
+    yd = thesis_reference(DT)[:100]
+    with pytest.raises(ConfigError, match="'quantization', 'noise' and 'saturation' are effects of the digital loop"):
+        robust_ilc(thesis["G_half"], thesis["C"], thesis["W1"], yd, DT, saturation=10.0)
+    with pytest.raises(ConfigError, match="'hold' = 'foh': a digital controller's command is held by the DAC"):
+        robust_ilc(thesis["G_half"], discrete.implementation, law, yd, DT, hold="foh")
+    with pytest.raises(ModelError, match="expected a discrete controller with sample time dt = 0.002"):
+        robust_ilc(thesis["G_half"], discrete.implementation, thesis["W1"], yd, 0.002)
+    with pytest.raises(ModelError, match="the learning law was exported for dt = 0.004 s, the trials run at 0.002"):
+        robust_ilc(thesis["G_half"], discretize(thesis["C"], 0.002).implementation, law, yd, 0.002)
+    with pytest.raises(ModelError, match=r"digital loop .* is unstable at dt = 0.004 s \(closed-loop pole at z = "):
+        robust_ilc(thesis["G_half"], -discrete.implementation, law, yd, DT)
+    with pytest.raises(ConfigError, match="'saturation' = -1: expected a positive number or None"):
+        robust_ilc(thesis["G_half"], discrete.implementation, law, yd, DT, saturation=-1)
+    with pytest.raises(ConfigError, match=r"'iterations' = 1000000000 trials of 100 samples need about 2.18 TiB"):
+        robust_ilc(thesis["G_half"], discrete.implementation, law, yd, DT, 10**9)
+
+
+@pytest.mark.skipif(COMPILER is None, reason="no C compiler (cc or gcc) on this machine: the exported C code "
+                                             "cannot be compiled here")
+def test_trials_through_the_exported_c_code_match_the_python_trials(thesis, exported, thesis_reference, tmp_path):
+    """Issue 9 acceptance: the C step and learning functions, compiled and called through ctypes,
+    closing the loop around the ZOH plant (4.5), reproduce the simulator's digital trials."""
+    discrete, law = exported
+    paths = export_controller(discrete, tmp_path / "link2", ("c",), c_name="link2", learning=law)
+    library = tmp_path / "liblink2.so"
+    subprocess.run([COMPILER, "-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic", "-Werror", "-shared", "-fPIC",
+                    str(paths["c"]), "-o", str(library)], check=True, capture_output=True)
+    lib = ctypes.CDLL(str(library))
+    state = (ctypes.c_double * (2 * discrete.sos.shape[0]))()
+    lib.link2_step.restype = ctypes.c_double
+    lib.link2_step.argtypes = [ctypes.c_void_p, ctypes.c_double]
+    lib.link2_reset.argtypes = [ctypes.c_void_p]
+    buffer = ctypes.POINTER(ctypes.c_double)
+    lib.link2_learn.argtypes = [buffer, buffer, buffer, ctypes.c_long]
+
+    G = thesis["G"]   # (4.5): strictly proper, so the sample is read before the command it produces
+    Gd = control.c2d(control.ss(G), DT, "zoh")
+    Phi, Gamma, Cg = Gd.A, Gd.B[:, 0], Gd.C[0]
+    yd = thesis_reference(DT)[:1500]
+    n, trials = yd.size, 4
+    V, c_errors = np.zeros(n), []
+    for _ in range(trials):
+        lib.link2_reset(state)
+        x, e, U = np.zeros(Phi.shape[0]), np.empty(n), np.empty(n)
+        for k in range(n):
+            e[k] = yd[k] - Cg @ x
+            U[k] = lib.link2_step(state, float(e[k]))
+            x = Phi @ x + Gamma * (U[k] + V[k])
+        c_errors.append(e)
+        nxt = np.empty(n)
+        lib.link2_learn(V.ctypes.data_as(buffer), U.ctypes.data_as(buffer), nxt.ctypes.data_as(buffer), n)
+        np.testing.assert_allclose(nxt, law.update(V, U), rtol=0, atol=1e-12 * np.abs(nxt).max())
+        V = nxt
+    python = robust_ilc(G, discrete.implementation, law, yd, DT, trials)
+    # Same recursions, other realizations (c2d's ZOH of a tf vs ours of a balanced ss) and
+    # operation order: rounding differences of ~1e-13, bounded by the stable loop -> 1e-9 of the scale.
+    np.testing.assert_allclose(np.array(c_errors), python.errors, rtol=0, atol=1e-9 * np.abs(python.errors).max())
