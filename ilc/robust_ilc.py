@@ -251,7 +251,7 @@ def robust_ilc(plant, controller, W1, reference, dt: float, iterations: int = 30
     loop = sampled_loop(G, C, dt, reference.size, filter=F, hold=hold)
     learn = finite_response(W1, dt, reference.size, hold)
     errors, inputs, learned = _trials(loop, lambda u: learn(u)[:, 0], reference, K)
-    omega = _default_omega(dt) if omega is None else np.asarray(omega, float)
+    omega = _default_omega(dt) if omega is None else _check_omega(omega)
     contraction = frequency_contraction(G, C, W1, omega, filter=F, dt=dt, hold=hold, loop=loop)
     limit = _limit_or_none(G, C, W1, reference, dt, F)
     return _result(dt, hold, reference, errors, inputs, learned, limit, contraction, loop,
@@ -302,7 +302,7 @@ def _digital_run(G, controller, W1, reference, dt, K, filter, hold, omega, effec
     else:
         errors, inputs, learned = _trials(loop, lambda u: law.update(np.zeros_like(u), u), reference, K)
         saturated = None
-    omega = _default_omega(dt) if omega is None else np.asarray(omega, float)
+    omega = _default_omega(dt) if omega is None else _check_omega(omega)
     s_d = freqresp(loop.discrete, omega)[:, 1, 0]
     sampled = np.abs(freqresp(law.implementation, omega)[:, 0, 0] * s_d)
     i = int(np.argmax(sampled))
@@ -375,7 +375,7 @@ def frequency_contraction(plant, controller, W1, omega, *, filter=None, dt: floa
 
     ``loop`` (a :class:`ilc.sampled.SampledLoop` of the same systems) avoids re-sampling.
     """
-    omega, dt = np.asarray(omega, float), check_dt(dt)
+    omega, dt = _check_omega(omega), check_dt(dt)
     G, C = check_continuous_siso(plant, "plant"), check_continuous_siso(controller, "controller")
     W1 = check_learning_filter(W1)
     filter = None if filter is None else check_continuous_siso(filter, "filter")
@@ -427,6 +427,17 @@ def _limit_or_none(G, C, W1, reference, dt, F):
         return _limit_kernel(G, C, W1, reference, dt, F)
     except ModelError:
         return None
+
+
+def _check_omega(omega) -> np.ndarray:
+    try:
+        grid = np.asarray(omega, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(f"'omega': expected an array of frequencies (rad/s), got {omega!r}") from None
+    if grid.ndim != 1 or grid.size == 0 or not np.all(np.isfinite(grid)) or np.any(grid <= 0):
+        raise ConfigError(f"'omega': expected at least one positive, finite frequency (rad/s), got {grid.size} values"
+                          + ("" if np.all(np.isfinite(grid)) else " with NaN or inf"))
+    return grid
 
 
 def _default_omega(dt: float) -> np.ndarray:

@@ -11,6 +11,12 @@ and of the full one; ``controller``, ``controller_full``: their frequency respon
 same grid (thesis figs. 5.3, 5.4); ``omega_design``, ``mu_design``: the D-K design grid and
 its mu).
 
+With ``--dt T`` the design is made for the digital loop at sample time T (ZOH plant, Tustin
+weights; ``robust.design_rilc(..., dt=T)``): ``system``, ``full`` and ``Q`` are discrete, every
+peak is on the unit circle up to the Nyquist frequency, and ``ilc export`` writes the
+controller as designed. The payload's ``dt`` states the design's sample time (null for a
+continuous design, the default and ``--continuous``).
+
 When robust performance (5.1) is not achieved the artifact is still written, the summary
 says "robust performance NOT achieved", and ``--require-rp`` makes the exit code 3.
 """
@@ -18,11 +24,14 @@ says "robust performance NOT achieved", and ``--require-rp`` makes the exit code
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 import control
+import numpy as np
 
 from ilcbase.artifacts import write_artifact
+from ilcbase.errors import ConfigError
 from ilcbase.lti import freqresp
 from ilcbase.progress import status
 from robust import design_rilc
@@ -34,6 +43,7 @@ from .main import EXIT_RP_NOT_ACHIEVED
 __all__ = ["register", "run"]
 
 _PLANT_KINDS = ("nominal", "plant", "model")
+_CHECK_DEFAULT = "1e-3:1e5:3000"
 
 
 def register(subparsers) -> None:
@@ -47,12 +57,20 @@ def register(subparsers) -> None:
                         help="ILC filter W1: preset (thesis, unity, high) or TF text, e.g. '1/(0.09s+1)' (default thesis)")
     parser.add_argument("--w2", default="tau=0.01,r0=0.5,rinf=2", metavar="SPEC",
                         help="uncertainty weight (5.10): 'tau=..,r0=..,rinf=..' or TF text (default the thesis's)")
+    timebase = parser.add_mutually_exclusive_group()
+    timebase.add_argument("--dt", type=float, metavar="SECONDS",
+                          help="design for the digital loop at this sample time (the rig: 0.004): ZOH plant, "
+                          "Tustin weights, a discrete controller to export as designed")
+    timebase.add_argument("--continuous", action="store_true",
+                          help="a continuous design (the default when --dt is not given)")
     parser.add_argument("--filter", metavar="SPEC", help="filter in the loop, designed for: a cut-off in rad/s "
                         "(10 means 10/(s+10)), TF text or a model file")
     parser.add_argument("--omega", metavar="LOW:HIGH:N", help="D-K design grid, log-spaced (default: 40 points "
                         "per decade around the plant's and weights' dynamics)")
-    parser.add_argument("--check", metavar="LOW:HIGH:N", default="1e-3:1e5:3000",
-                        help="dense grid of the reported peaks (default 1e-3:1e5:3000)")
+    parser.add_argument("--check", metavar="LOW:HIGH:N",
+                        help="dense grid of the reported peaks (default 1e-3:1e5:3000; with --dt the grid is cut "
+                        "at the Nyquist frequency, which is added, and the default is the unit-circle image of a "
+                        "w-plane grid, 400 points per decade)")
     parser.add_argument("--max-iterations", type=int, default=12, help="cap on D-K iterations (default 12)")
     parser.add_argument("--max-order", type=int, default=6, help="highest order of the reduction (default 6)")
     parser.add_argument("--reduce-rtol", type=float, default=0.02,
@@ -69,17 +87,42 @@ def run(args: argparse.Namespace) -> int:
     Gn = system_file(args.plant, "NOMINAL.json", kinds=_PLANT_KINDS)
     W1, W2 = weight(args.w1, "--w1", inputs), weight(args.w2, "--w2", inputs)
     F = low_pass(args.filter, "--filter", inputs) if args.filter else None
-    design = design_rilc(Gn, W1, W2, filter=F, omega=frequency_grid(args.omega, "--omega", min_points=8) if args.omega else None,
-                         omega_check=frequency_grid(args.check, "--check", min_points=8), max_iterations=args.max_iterations,
-                         max_reduced_order=args.max_order, reduce_rtol=args.reduce_rtol, callback=_progress)
+    dt = _sample_time(args)
+    omega = frequency_grid(args.omega, "--omega", min_points=8) if args.omega else None
+    check = _check_grid(args.check, dt)
+    design = design_rilc(Gn, W1, W2, dt=dt, filter=F, omega=omega, omega_check=check,
+                         max_iterations=args.max_iterations, max_reduced_order=args.max_order,
+                         reduce_rtol=args.reduce_rtol, callback=_progress)
     payload, arrays = _artifact(design)
     config = {k: getattr(args, k) for k in ("w1", "w2", "filter", "omega", "check", "max_iterations",
-                                            "max_order", "reduce_rtol")}
+                                            "max_order", "reduce_rtol", "dt")}
     written = write_artifact(args.output, "controller", payload, arrays=arrays, inputs=inputs, config=config)
     _summary(design, written)
     if args.require_rp and not design.rp_achieved:
         return EXIT_RP_NOT_ACHIEVED
     return 0
+
+
+def _sample_time(args):
+    if args.dt is None:
+        return None
+    if not (math.isfinite(args.dt) and args.dt > 0):
+        raise ConfigError(f"--dt {args.dt!r}: expected a positive sample time in seconds, e.g. 0.004")
+    return float(args.dt)
+
+
+def _check_grid(text, dt):
+    """The --check grid; a digital design's ends at the Nyquist frequency (frequencies above it
+    alias onto lower ones), so a given range is cut there and the Nyquist frequency added."""
+    if text is None:
+        return frequency_grid(_CHECK_DEFAULT, "--check") if dt is None else None
+    grid = frequency_grid(text, "--check", min_points=8)
+    if dt is None:
+        return grid
+    nyquist = math.pi / dt
+    if grid[0] >= nyquist:
+        raise ConfigError(f"--check {text!r}: starts above the Nyquist frequency {nyquist:.6g} rad/s of --dt {dt:g}")
+    return np.append(grid[grid < nyquist], nyquist)
 
 
 def _progress(it) -> None:
@@ -101,7 +144,7 @@ def _artifact(design):
         "reduce_rtol": design.reduce_rtol, "noise_weight": design.noise_weight,
         "history": [it.to_dict() for it in synthesis.history], "best_iteration": synthesis.best_iteration,
         "stop_reason": synthesis.stop_reason, "scaled_norm": synthesis.scaled_norm,
-        "tf": control.tf(design.controller),
+        "tf": control.tf(design.controller), "dt": design.dt,
     }
     omega = design.performance.omega
     arrays = {"omega": omega, "rp": design.performance.direct,
@@ -113,6 +156,9 @@ def _artifact(design):
 
 def _summary(design, path: Path) -> None:
     full = design.performance_full
+    if design.dt is not None:
+        print(f"digital design at dt = {design.dt:g} s (ZOH plant, Tustin weights): discrete controller, "
+              f"peaks on the unit circle up to {math.pi / design.dt:.4g} rad/s")
     print(f"D-K iteration: {len(design.synthesis.history)} iterations ({design.synthesis.stop_reason}), "
           f"best {design.synthesis.best_iteration}")
     print(f"full controller, order {design.full.nstates}: mu peak {design.mu_peak_full:.5g} at "

@@ -6,6 +6,8 @@ in every command.
 
 from __future__ import annotations
 
+import argparse
+import math
 from pathlib import Path
 
 import control
@@ -15,7 +17,7 @@ from ilcbase.artifacts import read_system
 from ilcbase.errors import ConfigError
 from robust import parse_weight
 
-__all__ = ["SYSTEM_KINDS", "WEIGHT_KINDS", "system_file", "weight", "low_pass", "frequency_grid"]
+__all__ = ["SYSTEM_KINDS", "WEIGHT_KINDS", "system_file", "weight", "low_pass", "frequency_grid", "count"]
 
 SYSTEM_KINDS = ("plant", "nominal", "model", "controller")
 WEIGHT_KINDS = ("model", "weight")
@@ -59,3 +61,18 @@ def frequency_grid(text: str, option: str, min_points: int = 3) -> np.ndarray:
     if len(parts) != 3 or not 0 < low < high or count < min_points or not np.isfinite(high):
         raise ConfigError(f"{option} {text!r}: expected 0 < LOW < HIGH and N >= {min_points}, e.g. 1e-3:1e5:3000")
     return np.logspace(np.log10(low), np.log10(high), count)
+
+
+def count(option: str):
+    """An argparse type for a count >= 1 that also reads integral numbers in exponent form
+    (``1e3``), so that a huge count reaches the size checks, which state what it would cost."""
+    def parse(text: str) -> int:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{option} {text!r}: expected a whole number >= 1") from None
+        if not math.isfinite(value) or value < 1 or value != int(value):
+            raise argparse.ArgumentTypeError(f"{option} {text!r}: expected a whole number >= 1")
+        return int(value)
+
+    return parse

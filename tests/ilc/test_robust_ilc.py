@@ -341,3 +341,11 @@ def test_trials_through_the_exported_c_code_match_the_python_trials(thesis, expo
     # Same recursions, other realizations (c2d's ZOH of a tf vs ours of a balanced ss) and
     # operation order: rounding differences of ~1e-13, bounded by the stable loop -> 1e-9 of the scale.
     np.testing.assert_allclose(np.array(c_errors), python.errors, rtol=0, atol=1e-9 * np.abs(python.errors).max())
+
+
+@pytest.mark.parametrize("omega, message", [([], "got 0 values"), ([1.0, np.nan], "with NaN or inf"),
+                                            ([-1.0, 2.0], "")])
+def test_an_empty_or_nan_contraction_grid_is_named(thesis, thesis_reference, omega, message):
+    # issue 12: these used to end in numpy's "attempt to get argmax of an empty sequence"
+    with pytest.raises(ConfigError, match=f"'omega': expected at least one positive, finite frequency.*{message}"):
+        robust_ilc(thesis["G_half"], thesis["C"], thesis["W1"], thesis_reference(DT)[:50], DT, 1, omega=omega)

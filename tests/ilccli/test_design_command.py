@@ -3,6 +3,7 @@ import pytest
 
 import ilcdata
 from ilcbase.artifacts import decode_system, read_artifact
+from ilcbase.lti import freqresp
 from ilccli.main import EXIT_ERROR, EXIT_RP_NOT_ACHIEVED, main
 from robust import check_stabilizing, robust_performance
 
@@ -83,3 +84,63 @@ def test_missing_plant_file(tmp_path, capsys):
     assert main(["-q", "design", str(tmp_path / "none.json"), "-o", str(tmp_path / "c.json")]) == EXIT_ERROR
     err = capsys.readouterr().err
     assert "NOMINAL.json" in err and "none.json': file not found" in err
+
+
+@pytest.fixture(scope="module")
+def digital(tmp_path_factory):
+    out = tmp_path_factory.mktemp("digital") / "controller.json"
+    # coarse design and check grids keep the two D-K iterations and the reductions at a few seconds
+    return out, main(["-q", "design", PLANT, *WEIGHTS, "--dt", "0.004", "--max-iterations", "2",
+                      "--omega", "1e-3:780:120", "--check", "1e-3:780:800", "-o", str(out)])
+
+
+def test_design_for_the_digital_loop(digital):
+    from robust import sampled_loop
+
+    out, code = digital
+    assert code == 0
+    artifact = read_artifact(out, "controller")
+    payload = artifact.payload
+    C = decode_system(payload["system"])
+    assert payload["dt"] == 0.004 and C.dt == 0.004 and decode_system(payload["full"]).dt == 0.004
+    assert artifact.array("omega")[-1] == pytest.approx(np.pi / 0.004)
+    # the artifact's peak is the unit-circle peak of an independent sampled-data analysis
+    loop = sampled_loop(C, decode_system(payload["plant"]), 0.004, decode_system(payload["w1"]),
+                        decode_system(payload["w2"]))
+    assert loop.stable and loop.discretization == "discrete"
+    assert loop.rp_peak == pytest.approx(payload["mu_peak"], rel=1e-4)
+    assert payload["rp_achieved"] is True
+
+
+def test_a_digital_design_is_exported_and_simulated_as_designed(digital, tmp_path, capsys):
+    from ilc import read_trials
+    from robust import read_export
+
+    out, _ = digital
+    prefix = tmp_path / "export"
+    assert main(["-q", "export", str(out), "-o", str(prefix)]) == 0      # no --dt: the design's own
+    assert "exported as designed" in capsys.readouterr().out
+    exported = read_export(prefix.with_suffix(".json"))
+    C = decode_system(read_artifact(out).payload["system"])
+    w = np.linspace(0.01, 1.0, 200) * np.pi / 0.004
+    np.testing.assert_allclose(freqresp(exported.system, w), freqresp(C, w), rtol=1e-10)
+    assert read_artifact(prefix.with_suffix(".json")).payload["sampled"]["nominal"]["stable"] is True
+    # at another rate it is refused, and nothing is written
+    assert main(["-q", "export", str(out), "--dt", "0.002", "-o", str(tmp_path / "other")]) == EXIT_ERROR
+    assert "designed for the digital loop at dt = 0.004 s" in capsys.readouterr().err
+    assert not list(tmp_path.glob("other*"))
+    trials_path = tmp_path / "trials.json"
+    assert main(["-q", "simulate", str(prefix.with_suffix(".json")), "--duration", "4", "--iterations", "30",
+                 "-o", str(trials_path)]) == 0
+    trials, _ = read_trials(trials_path)
+    assert trials.digital and trials.rig is None
+    assert trials.rms[-1] == pytest.approx(trials.limit_rms, rel=0.05)
+
+
+def test_dt_and_continuous_exclude_each_other(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["-q", "design", PLANT, "--dt", "0.004", "--continuous", "-o", str(tmp_path / "c.json")])
+    assert exc.value.code == EXIT_ERROR and "not allowed with argument" in capsys.readouterr().err
+    assert main(["-q", "design", PLANT, "--dt", "-1", "-o", str(tmp_path / "c.json")]) == EXIT_ERROR
+    assert "--dt -1.0: expected a positive sample time" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())

@@ -2,8 +2,9 @@ import numpy as np
 import pytest
 
 import ilcdata
-from ilcbase.artifacts import write_artifact
+from ilcbase.artifacts import read_artifact, write_artifact
 from ilcbase.lti import freqresp
+from ilccli.export import EXIT_UNSTABLE
 from ilccli.main import EXIT_ERROR, main
 from robust import read_export, read_mat
 
@@ -48,3 +49,85 @@ def test_an_artifact_of_another_kind_is_refused(tmp_path, capsys):
     assert main(["-q", "export", str(nominal), "--dt", "0.004", "-o", str(tmp_path / "x")]) == EXIT_ERROR
     assert "holds a 'nominal'; expected 'controller' or 'model'" in capsys.readouterr().err
     assert not list(tmp_path.glob("x.*"))
+
+
+THESIS = ["--plant", str(ilcdata.path("thesis-g2r.json")), "--truth", str(ilcdata.path("thesis-g2.json")),
+          "--w1", "thesis", "--w2", "tau=0.01,r0=0.5,rinf=2"]
+
+
+def _snapshot(directory):
+    return {p.name: (p.read_bytes(), p.stat().st_mtime_ns) for p in directory.iterdir()}
+
+
+def test_export_records_the_sampled_data_figures_and_the_learning_law(tmp_path, capsys):
+    from robust import read_checks, read_learning, sampled_loop
+
+    prefix = tmp_path / "thesis"
+    assert main(["-q", "export", str(ilcdata.path("thesis-controller.json")), "--dt", "0.004", *THESIS,
+                 "-o", str(prefix)]) == 0
+    checks = read_checks(prefix.with_suffix(".json"))
+    C, G = ilcdata.load_model("thesis-controller"), ilcdata.load_model("thesis-g2")
+    again = sampled_loop(C, G, 0.004, ilcdata.load_model("thesis-w1"), ilcdata.load_model("thesis-w2"))
+    assert checks["truth"].summary() == again.summary()
+    assert checks["truth"].gain_margin == pytest.approx(27.7, rel=0.02)   # issue 9
+    assert set(checks) == {"nominal", "truth"} and checks["nominal"].stable
+    assert read_learning(prefix.with_suffix(".json")).dt == 0.004
+    out = capsys.readouterr().out
+    assert "sampled-data loop with the truth plant: stable" in out and "gain margin 27.69 at 478.5 rad/s" in out
+
+
+@pytest.fixture
+def continuous_design(tmp_path, thesis_design):
+    """Today's continuous thesis-problem design as a controller artifact."""
+    design, _ = thesis_design
+    path = tmp_path / "controller.json"
+    write_artifact(path, "controller", {"system": design.controller, "plant": design.plant, "w1": design.W1,
+                                        "w2": design.W2, "filter": None})
+    return path
+
+
+def test_the_continuous_design_is_refused_at_4_ms(tmp_path, capsys, continuous_design):
+    # Issue 9 acceptance: exported at 4 ms it destabilizes the loop it was designed for.
+    before = _snapshot(tmp_path)
+    code = main(["-q", "export", str(continuous_design), "--dt", "0.004", "-o", str(tmp_path / "export")])
+    assert code == EXIT_UNSTABLE == 3
+    err = capsys.readouterr().err
+    assert "destabilizes the sampled-data loop with the nominal plant at dt = 0.004 s: largest closed-loop |z| = 1.0" \
+        in err and "ilc design NOMINAL.json --dt 0.004" in err and "--force" in err
+    assert _snapshot(tmp_path) == before
+    assert main(["-q", "export", str(continuous_design), "--dt", "0.004", "--force", "-o",
+                 str(tmp_path / "export")]) == 0
+    payload = read_artifact(tmp_path / "export.json").payload
+    assert payload["forced"] is True and payload["sampled"]["nominal"]["stable"] is False
+    assert payload["sampled"]["nominal"]["max_pole"] > 1
+
+
+def test_an_invalid_name_changes_no_file(tmp_path, capsys):
+    # Issue 12: `--name bad-name` used to replace p.json and p.mat and leave the old p.c/p.h.
+    prefix = tmp_path / "p"
+    assert main(["-q", "export", str(ilcdata.path("thesis-controller.json")), "--dt", "0.004", "-o", str(prefix)]) == 0
+    before = _snapshot(tmp_path)
+    assert main(["-q", "export", str(ilcdata.path("thesis-controller.json")), "--dt", "0.002", "--name", "bad-name",
+                 "-o", str(prefix)]) == EXIT_ERROR
+    assert "'--name': expected a C identifier" in capsys.readouterr().err
+    assert _snapshot(tmp_path) == before
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--format", "json,xml"], "'format': unknown ['xml']"),
+    (["--plant", "missing.json"], "--plant 'missing.json': file not found"),
+    (["--truth", "missing.json"], "--truth 'missing.json': file not found"),
+    (["--w1", "1/(s-1)"], "--w1 has poles"),
+])
+def test_every_invalid_option_writes_nothing(tmp_path, capsys, extra, message):
+    prefix = tmp_path / "p"
+    assert main(["-q", "export", str(ilcdata.path("thesis-controller.json")), "--dt", "0.004", *extra,
+                 "-o", str(prefix)]) == EXIT_ERROR
+    assert message in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_continuous_controller_needs_dt(tmp_path, capsys):
+    assert main(["-q", "export", str(ilcdata.path("thesis-controller.json")), "-o", str(tmp_path / "p")]) == EXIT_ERROR
+    assert "--dt is required for a continuous controller" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())

@@ -88,3 +88,69 @@ def test_filter_option_text_file_and_none(tmp_path):
     assert main(["-q", "simulate", controller, *BARE, *SHORT, "--filter", "10", "-o", str(out)]) == 0
     with_cutoff, _ = read_trials(out)
     np.testing.assert_allclose(with_cutoff.rms, with_text.rms, rtol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def export_path(tmp_path_factory):
+    prefix = tmp_path_factory.mktemp("export") / "thesis"
+    assert main(["-q", "export", str(ilcdata.path("thesis-controller.json")), "--dt", "0.004", "--plant",
+                 str(ilcdata.path("thesis-g2r.json")), "--w1", "thesis", "--w2", "tau=0.01,r0=0.5,rinf=2",
+                 "--format", "json", "-o", str(prefix)]) == 0
+    return prefix.with_suffix(".json")
+
+
+def test_an_export_is_simulated_in_its_digital_loop(tmp_path, export_path):
+    from robust import read_export, read_learning
+
+    out = tmp_path / "trials.json"
+    assert main(["-q", "simulate", str(export_path), *SHORT, "-o", str(out)]) == 0
+    trials, _ = read_trials(out)
+    assert trials.digital and trials.dt == 0.004 and trials.rig is None
+    # the same run through the API, with the export's sections and learning law
+    Gn, W2 = ilcdata.load_model("thesis-g2r"), ilcdata.load_model("thesis-w2")
+    _, yd = sine_reference(duration=2.0)
+    api = robust_ilc((1 + 0.5 * W2) * Gn, read_export(export_path).implementation, read_learning(export_path),
+                     yd, 0.004, 4)
+    np.testing.assert_allclose(trials.rms, api.rms, rtol=1e-12)
+    np.testing.assert_allclose(trials.limit_error, api.limit_error, rtol=1e-12)
+    assert read_artifact(out).payload["export"] is True
+
+
+def test_rig_effects_are_recorded(tmp_path, export_path, capsys):
+    out = tmp_path / "trials.json"
+    assert main(["-q", "simulate", str(export_path), *SHORT, "--quantization", "0.01", "--noise", "0.02",
+                 "--saturation", "10", "--seed", "3", "-o", str(out)]) == 0
+    trials, _ = read_trials(out)
+    assert trials.rig.to_dict() == {"quantization": 0.01, "noise": 0.02, "saturation": 10.0, "seed": 3}
+    assert trials.saturated.shape == (4,) and np.max(np.abs(trials.inputs)) <= 10.0
+    assert "rig effects: quantization 0.01, noise 0.02, saturation 10" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--iterations", "1e9"], "'iterations' = 1000000000 trials of 501 samples need about"),
+    (["--dt", "30"], "--dt 30: '"),
+])
+def test_sizes_are_refused_before_any_work(tmp_path, capsys, export_path, extra, message):
+    out = tmp_path / "trials.json"
+    assert main(["simulate", str(export_path), "--duration", "2", *extra, "-o", str(out)]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_count_that_is_not_whole_is_an_option_error(tmp_path, capsys, export_path):
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", str(export_path), "--iterations", "2.5", "-o", str(tmp_path / "trials.json")])
+    assert exc.value.code == 2 and "--iterations '2.5': expected a whole number >= 1" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_long_sample_time_and_a_long_reference_period(tmp_path, capsys):
+    out = tmp_path / "trials.json"
+    controller = str(ilcdata.path("thesis-controller.json"))
+    assert main(["simulate", controller, *BARE, "--dt", "30", "-o", str(out)]) == 2
+    assert "--dt 30 s leaves 2 samples in a 20 s trial; expected at least 20" in capsys.readouterr().err
+    assert main(["-q", "simulate", controller, *BARE, *SHORT, "--omega", "0.01", "-o", str(out)]) == 0
+    assert "warning: the trial (2 s) is shorter than half a period of the reference (314.2 s" in capsys.readouterr().err
+    assert main(["simulate", controller, *BARE, *SHORT, "--saturation", "10", "-o", str(tmp_path / "x.json")]) == 2
+    assert "effects of the digital loop" in capsys.readouterr().err
+    assert not (tmp_path / "x.json").exists()

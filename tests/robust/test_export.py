@@ -4,6 +4,7 @@ import subprocess
 import control
 import numpy as np
 import pytest
+import scipy.io
 import scipy.signal
 
 import ilcdata
@@ -124,3 +125,69 @@ def test_bad_arguments(tmp_path, thesis_controller):
         scipy.io.savemat(tmp_path / "other.mat", {"x": 1.0, "dt": 1.0, "Ac": 1.0, "Bc": 1.0, "Cc": 1.0, "Dc": 1.0})
         read_mat(tmp_path / "other.mat")
     assert not list(tmp_path.glob("x.*"))
+
+
+def test_the_sections_state_space_is_the_c_recursion(thesis_controller):
+    # sos_statespace realizes the DF2T cascade; its recursion equals scipy's sosfilt (the C code's)
+    from robust.export import sos_statespace
+
+    d = discretize(thesis_controller, DT)
+    u = np.random.default_rng(7).standard_normal(600)
+    y_ss = control.forced_response(sos_statespace(d.sos, DT), U=u).outputs
+    np.testing.assert_allclose(y_ss, d.simulate(u), rtol=0, atol=1e-10 * np.abs(y_ss).max())
+    assert d.implementation.nstates == 2 * d.sos.shape[0]
+
+
+def test_a_discrete_design_is_exported_as_designed(tmp_path, thesis_controller):
+    designed = control.ss(control.c2d(thesis_controller, DT, "zoh"))   # any discrete controller at 4 ms
+    d = discretize(designed, DT)
+    assert d.source == "discrete design" and d.continuous is None and d.max_deviation_db is None
+    w = np.linspace(0.01, 1.0, 300) * np.pi / DT
+    np.testing.assert_allclose(freqresp(d.system, w), freqresp(designed, w), rtol=1e-12)
+    paths = export_controller(d, tmp_path / "digital", ("json", "mat", "c"))
+    back = read_export(paths["json"])
+    assert back.source == "discrete design" and back.continuous is None
+    Cc, Cd, _ = read_mat(paths["mat"])
+    assert Cc is None and Cd.dt == DT
+    assert "exported as designed" in paths["h"].read_text()
+
+
+def test_learning_law_is_tustin_w1_and_round_trips(tmp_path, thesis_controller):
+    from robust import learning_law, read_learning
+
+    W1 = ilcdata.load_model("thesis-w1")
+    law = learning_law(W1, DT)
+    w = np.linspace(0.01, 0.999, 200) * np.pi / DT
+    np.testing.assert_allclose(freqresp(law.system, w), freqresp(control.c2d(W1, DT, "tustin"), w), rtol=1e-10)
+    v, u = np.random.default_rng(1).standard_normal((2, 400))
+    expected = control.forced_response(control.c2d(W1, DT, "tustin"), U=v + u).outputs
+    np.testing.assert_allclose(law.update(v, u), expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+    paths = export_controller(discretize(thesis_controller, DT), tmp_path / "p", ("json", "mat", "c"), learning=law)
+    back = read_learning(paths["json"])
+    np.testing.assert_array_equal(back.sos, law.sos)
+    assert scipy.io.loadmat(paths["mat"])["sos_w1"].shape == law.sos.shape
+    assert "ilc_controller_learn(const double *v, const double *u, double *v_next, long n)" in \
+        paths["h"].read_text()
+
+
+def test_checks_are_recorded_and_read_back(tmp_path, thesis_controller):
+    from robust import read_checks, sampled_loop
+
+    G, W1, W2 = (ilcdata.load_model(n) for n in ("thesis-g2", "thesis-w1", "thesis-w2"))
+    check = sampled_loop(thesis_controller, G, DT, W1, W2)
+    paths = export_controller(discretize(thesis_controller, DT), tmp_path / "p", ("json",), checks={"truth": check},
+                              record={"note": "x"})
+    back = read_checks(paths["json"])["truth"]
+    assert back.summary() == check.summary()
+    np.testing.assert_array_equal(back.rp, check.rp)
+    from ilcbase.artifacts import read_artifact
+    payload = read_artifact(paths["json"]).payload
+    assert payload["sampled"]["truth"]["stable"] is True and payload["forced"] is False and payload["note"] == "x"
+
+
+def test_an_invalid_c_name_writes_nothing(tmp_path, thesis_controller):
+    # issue 12: the name used to be checked after the JSON and .mat files were replaced
+    d = discretize(thesis_controller, DT)
+    with pytest.raises(ConfigError, match="'c_name': expected a C identifier"):
+        export_controller(d, tmp_path / "p", ("json", "mat", "c"), c_name="bad-name")
+    assert not list(tmp_path.iterdir())
