@@ -66,7 +66,7 @@ def register(subparsers) -> None:
     parser.add_argument("--filter", metavar="SPEC", help="filter in the loop, designed for: a cut-off in rad/s "
                         "(10 means 10/(s+10)), TF text or a model file")
     parser.add_argument("--omega", metavar="LOW:HIGH:N", help="D-K design grid, log-spaced (default: 40 points "
-                        "per decade around the plant's and weights' dynamics)")
+                        "per decade around the plant's and weights' dynamics); with --dt cut at the Nyquist frequency")
     parser.add_argument("--check", metavar="LOW:HIGH:N",
                         help="dense grid of the reported peaks (default 1e-3:1e5:3000; with --dt the grid is cut "
                         "at the Nyquist frequency, which is added, and the default is the unit-circle image of a "
@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
     W1, W2 = weight(args.w1, "--w1", inputs), weight(args.w2, "--w2", inputs)
     F = low_pass(args.filter, "--filter", inputs) if args.filter else None
     dt = _sample_time(args)
-    omega = frequency_grid(args.omega, "--omega", min_points=8) if args.omega else None
+    omega = _design_grid(args.omega, dt)
     check = _check_grid(args.check, dt)
     design = design_rilc(Gn, W1, W2, dt=dt, filter=F, omega=omega, omega_check=check,
                          max_iterations=args.max_iterations, max_reduced_order=args.max_order,
@@ -109,6 +109,20 @@ def _sample_time(args):
     if not (math.isfinite(args.dt) and args.dt > 0):
         raise ConfigError(f"--dt {args.dt!r}: expected a positive sample time in seconds, e.g. 0.004")
     return float(args.dt)
+
+
+def _design_grid(text, dt):
+    """The --omega grid; a digital design's lies below the Nyquist frequency, so a given range
+    is cut there."""
+    if text is None:
+        return None
+    grid = frequency_grid(text, "--omega", min_points=8)
+    if dt is not None:
+        grid = grid[grid < math.pi / dt]
+        if grid.size < 8:
+            raise ConfigError(f"--omega {text!r}: fewer than 8 points below the Nyquist frequency "
+                              f"{math.pi / dt:.6g} rad/s of --dt {dt:g}")
+    return grid
 
 
 def _check_grid(text, dt):

@@ -29,9 +29,11 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from ilcbase.artifacts import decode_system, encode_system, read_artifact
 from ilcbase.errors import ConfigError
-from ilcbase.lti import as_statespace, is_continuous, sample_time
+from ilcbase.lti import as_statespace, freqresp, is_continuous, sample_time
 from ilcbase.progress import status
 from robust import discretize, export_controller, learning_law, sampled_loop, tustin
 from robust.ccode import check_identifier
@@ -83,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
     checks = _checks(controller, systems, dt, args.prewarp)
     unstable = {name: check for name, check in checks.items() if not check.stable}
     if unstable and not args.force:
-        _refuse(unstable, dt, args)
+        _refuse(unstable, dt, checks, systems)
         return EXIT_UNSTABLE
     record = {name: None if systems[key] is None else encode_system(systems[key])
               for name, key in (("plant", "Gn"), ("truth", "truth"), ("w1", "W1"), ("w2", "W2"), ("filter", "filter"))}
@@ -174,12 +176,33 @@ def _checks(controller, systems, dt, prewarp) -> dict:
     return checks
 
 
-def _refuse(unstable, dt, args) -> None:
+def _refuse(unstable, dt, checks, systems) -> None:
+    designed = not is_continuous(systems["C"]) and as_statespace(systems["C"]).nstates > 0
     for name, check in unstable.items():
+        pole = check.poles[np.argmax(np.abs(check.poles))]
+        frequency = abs(float(np.angle(pole))) / dt
+        remedies = [] if designed else [f"design for the digital loop (ilc design NOMINAL.json --dt {dt:g})"]
+        why = ""
+        if name == "truth" and "nominal" in checks:
+            why, remedy = _outside_uncertainty(check, checks["nominal"], systems["W2"], frequency, dt)
+            remedies.append(remedy)
+        remedies.append("run the controller faster (a smaller --dt)")
         print(f"ilc export: error: the controller destabilizes the sampled-data loop with the {name} plant at "
-              f"dt = {dt:g} s: largest closed-loop |z| = {check.max_pole:.6g} > 1. Remedies: design for the digital "
-              f"loop (ilc design NOMINAL.json --dt {dt:g}), or run the controller faster (a smaller --dt); "
-              "--force writes it anyway. Nothing was written.", file=sys.stderr)
+              f"dt = {dt:g} s: largest closed-loop |z| = {check.max_pole:.6g} > 1 (a mode at {frequency:.4g} "
+              f"rad/s){why}. Remedies: {'; or '.join(remedies)}; --force writes it anyway. Nothing was written.",
+              file=sys.stderr)
+
+
+def _outside_uncertainty(check, nominal, W2, frequency, dt):
+    """Why a plant the design was robust for can still be destabilized: it is outside (5.10) there."""
+    z = [min(frequency, math.pi / dt)]
+    error = abs(freqresp(check.plant, z)[0, 0, 0] / freqresp(nominal.plant, z)[0, 0, 0] - 1.0)
+    why = f"; there the sampled plant differs from the nominal by |G/Gn - 1| = {error:.3g}"
+    if W2 is not None:
+        allowed = abs(freqresp(tustin(W2, dt), z)[0, 0, 0])
+        why += f", while the uncertainty weight allows |W2| = {allowed:.3g}"
+    return why, f"an uncertainty weight W2 that covers this plant at {frequency:.4g} rad/s (ilc design --w2, " \
+                f"e.g. a larger rinf), or a controller that rolls off below it (ilc design --filter)"
 
 
 def _summary(d, learning, checks, forced, written) -> None:

@@ -82,3 +82,20 @@ def test_dk_controller_converges_for_200_random_delta(thesis, thesis_reference, 
                          samples=200, seed=2026)
     assert result.fraction_converged == 1.0
     assert np.all(result.contraction_peak < 1.0)
+
+
+def test_the_exported_controller_runs_its_digital_loop_for_every_delta(thesis, thesis_reference):
+    from robust import discretize, learning_law
+
+    exported, law = discretize(thesis["C"], DT), learning_law(thesis["W1"], DT)
+    yd = thesis_reference(DT)[:1500]
+    result = monte_carlo(thesis["Gn"], exported.implementation, law, thesis["W2"], yd, DT, 20, samples=6, seed=5)
+    assert result.stable.all() and result.fraction_converged == 1.0
+    # the thesis controller at 4 ms keeps |W1 S_G| < 1 on every sampled true loop
+    assert np.all(result.contraction_peak < 1.0)
+    # each row is the digital trials of that Delta
+    from ilc import robust_ilc
+    from robust import perturbed_plant
+    first = robust_ilc(perturbed_plant(thesis["Gn"], thesis["W2"], result.deltas[0]), exported.implementation, law,
+                       yd, DT, 20)
+    np.testing.assert_allclose(result.rms[0], first.rms, rtol=1e-10)

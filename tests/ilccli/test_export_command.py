@@ -131,3 +131,18 @@ def test_a_continuous_controller_needs_dt(tmp_path, capsys):
     assert main(["-q", "export", str(ilcdata.path("thesis-controller.json")), "-o", str(tmp_path / "p")]) == EXIT_ERROR
     assert "--dt is required for a continuous controller" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
+
+
+def test_a_designed_filter_is_exported_with_the_controller(tmp_path):
+    import control
+
+    C, Gn, F = (ilcdata.load_model(n) for n in ("thesis-controller", "thesis-g2r", "thesis-filter"))
+    path = tmp_path / "controller.json"
+    write_artifact(path, "controller", {"system": C, "plant": Gn, "w1": ilcdata.load_model("thesis-w1"),
+                                        "w2": ilcdata.load_model("thesis-w2"), "filter": F})
+    assert main(["-q", "export", str(path), "--dt", "0.004", "--format", "json", "-o", str(tmp_path / "e")]) == 0
+    exported = read_export(tmp_path / "e.json")
+    w = np.linspace(0.01, 1.0, 200) * np.pi / 0.004
+    expected = freqresp(control.c2d(F, 0.004, "tustin") * control.c2d(C, 0.004, "tustin"), w)
+    np.testing.assert_allclose(freqresp(exported.system, w), expected, rtol=1e-8)
+    assert read_artifact(tmp_path / "e.json").payload["filter_included"] is True
