@@ -37,7 +37,7 @@ from ilcbase.lti import as_statespace, freqresp, is_continuous, sample_time
 from ilcbase.progress import status
 from robust import discretize, export_controller, learning_law, sampled_loop, tustin
 from robust.ccode import check_identifier
-from robust.export import FORMATS
+from robust.export import check_formats
 
 from .options import system_file, weight
 
@@ -99,11 +99,7 @@ def run(args: argparse.Namespace) -> int:
 def _check_options(args) -> None:
     """Every option that needs no file, before anything is read or written (``--name`` first)."""
     check_identifier(args.name, "--name")
-    formats = [f.strip() for f in args.format.split(",")]
-    unknown = [f for f in formats if f not in FORMATS]
-    if unknown or not any(formats):
-        raise ConfigError(f"'format': unknown {unknown or 'empty list'}; expected a comma list of {', '.join(FORMATS)}")
-    args.format = ",".join(formats)
+    args.format = ",".join(check_formats([f.strip() for f in args.format.split(",")]))
     if args.dt is not None and not (math.isfinite(args.dt) and args.dt > 0):
         raise ConfigError(f"'dt': expected a positive sample time in seconds, got {args.dt!r}")
     if args.prewarp is not None and args.dt is not None and not 0 < args.prewarp < math.pi / args.dt:

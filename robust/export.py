@@ -68,6 +68,7 @@ __all__ = [
     "read_learning",
     "read_checks",
     "read_mat",
+    "check_formats",
     "FORMATS",
 ]
 
@@ -322,7 +323,7 @@ def export_controller(discrete: DiscreteController, prefix, formats=FORMATS, *, 
     record : dict, optional
         Further JSON-able fields of the export payload (e.g. the plant and weights).
     """
-    formats = _check_formats(formats)
+    formats = check_formats(formats)
     if discrete.sos_mismatch > _SOS_RTOL or (learning is not None and learning.sos_mismatch > _SOS_RTOL):
         raise DesignError(
             f"the second-order sections deviate from the state-space controller by "
@@ -437,7 +438,8 @@ def _check_prewarp(prewarp, dt):
     return float(prewarp)
 
 
-def _check_formats(formats) -> tuple[str, ...]:
+def check_formats(formats) -> tuple[str, ...]:
+    """The export formats of a comma list or sequence, each one of :data:`FORMATS`."""
     formats = tuple(formats.split(",")) if isinstance(formats, str) else tuple(formats)
     unknown = [f for f in formats if f not in FORMATS]
     if unknown or not formats:
