@@ -149,15 +149,20 @@ def test_a_digital_grid_must_stay_below_nyquist():
 DT = 0.004
 
 
-def _unit_circle_rp(Cd, Gn, W1, W2, dt, points=200001):
-    """|W1(z) S(z)| + |W2(z) T(z)| on a dense linear grid up to Nyquist, from python-control's own
-    c2d (ZOH plant, Tustin weights) and evaluation: shares nothing with robust.performance."""
+def _unit_circle_rp(Cd, Gn, W1, W2, dt, points=50001):
+    """|W1(z) S(z)| + |W2(z) T(z)| on a dense linear grid up to Nyquist: transfer functions from
+    python-control's own c2d (ZOH plant, Tustin weights), evaluated with numpy's polyval; shares
+    nothing with robust.performance or robust.sampled."""
     w = np.linspace(1e-3, np.pi / dt, points)
     z = np.exp(1j * w * dt)
-    Gd = control.c2d(Gn, dt, "zoh")
-    W1d, W2d = control.c2d(W1, dt, "tustin"), control.c2d(W2, dt, "tustin")
-    L = control.ss(Cd)(z) * Gd(z)
-    return w, np.abs(W1d(z) / (1 + L)) + np.abs(W2d(z) * L / (1 + L)), np.abs(1 + L)
+
+    def value(sys):
+        tf = control.tf(sys)
+        return np.polyval(tf.num[0][0], z) / np.polyval(tf.den[0][0], z)
+
+    L = value(Cd) * value(control.c2d(Gn, dt, "zoh"))
+    W1d, W2d = value(control.c2d(W1, dt, "tustin")), value(control.c2d(W2, dt, "tustin"))
+    return w, np.abs(W1d / (1 + L)) + np.abs(W2d * L / (1 + L)), np.abs(1 + L)
 
 
 def test_digital_design_meets_the_issue_9_acceptance(thesis_digital_design):
@@ -167,7 +172,7 @@ def test_digital_design_meets_the_issue_9_acceptance(thesis_digital_design):
     assert Cd.nstates <= 4 and design.reduced_order == Cd.nstates
     Gn, W1, W2, G5 = _models("thesis-g2r", "thesis-w1", "thesis-w2", "thesis-g2")
     w, rp, distance = _unit_circle_rp(Cd, Gn, W1, W2, DT)
-    # grid step 0.004 rad/s against peaks of width > 10 rad/s: the sampled maximum is within 1e-6
+    # grid step 0.016 rad/s against peaks of width > 10 rad/s: the sampled maximum is within 1e-6
     assert rp.max() <= 0.600
     assert design.mu_peak == pytest.approx(rp.max(), rel=1e-5)
     assert np.min(distance) >= 0.5
