@@ -8,6 +8,15 @@ A gamma counts as achieved only when the closed loop ``F_l(P, K)`` rebuilt from 
 AB13DD) within its gamma (to a tenth of the bisection tolerance), else the next higher
 achieved gamma is taken.
 
+A gamma counts as infeasible only when the toolkit proves it: the D11 (Parrott) bound, or
+the existence and positivity of the two Riccati solutions X, Y and the coupling condition
+rho(X Y) < gamma^2 (Zhou, Doyle & Glover thm. 17.1), checked here from the Hamiltonians'
+stable invariant subspaces. SB10AD's failure is not taken as proof: its own D11 floor is
+read from a workspace slot that the second DGESVD call overwrites for some plant sizes
+(e.g. nw = 3, nz = 2, ncon = 1, nmeas = 2: the slot holds DGESVD's optimal workspace size,
+67), so it refuses achievable gammas with info = 6. There, SB10FD (the same SB10PD/QD/RD
+formulas without that floor) builds the controller.
+
 References: Glover & Doyle (1988), "State-space formulae for all stabilizing controllers
 that satisfy an H-infinity norm bound"; Zhou, Doyle & Glover, *Robust and Optimal Control*
 (1996), sec. 14.5 (assumptions A1-A4) and 17.1 (loop shifting); Skogestad & Postlethwaite,
@@ -31,7 +40,8 @@ from ilcbase.lti import as_statespace, is_continuous
 
 from .lft import lft_lower
 
-__all__ = ["HinfResult", "hinf_synthesis", "hinfsyn", "check_hinf_assumptions", "hinf_norm"]
+__all__ = ["HinfResult", "hinf_synthesis", "hinfsyn", "check_hinf_assumptions", "hinf_norm",
+           "riccati_infeasibility"]
 
 # SB10AD info codes: 6, 7, 8, 12 mean "gamma too small"; 9 and 11 are singular loop-shift
 # matrices, which also happen only for gamma close to or below the optimum.
@@ -42,6 +52,14 @@ _SQRT_EPS = math.sqrt(np.finfo(float).eps)
 # loop's norm is within this fraction of the bisection tolerance of it.
 _NORM_SLACK_FRACTION = 0.1
 _GROWTH = 4.0
+# Riccati conditions (thm. 17.1) count as failed only beyond these margins (see
+# riccati_infeasibility): eigenvalues this close to the axis relative to ||H||; a stable
+# subspace basis U1 this ill-conditioned; eigenvalues of X this negative relative to ||X||;
+# rho(X Y) this far above gamma^2.
+_AXIS_RTOL = 1e-10
+_SUBSPACE_COND = 1e12
+_PSD_RTOL = 1e-8
+_COUPLING_RTOL = 1e-8
 
 
 @dataclass(frozen=True)
@@ -59,12 +77,14 @@ class HinfResult:
         The level K was built for; ``achieved_norm <= gamma (1 + rtol / 10)`` (near the
         optimum SB10AD's controller may exceed its level by rounding, a few 1e-6 relative).
     gamma_lower : float
-        The largest gamma proved infeasible (SB10AD found no admissible controller), or the
-        Parrott lower bound from D11 when no tried gamma failed. The optimum lies in
-        ``[gamma_lower, gamma]``.
+        The largest gamma the toolkit proved infeasible (the Riccati conditions of Zhou,
+        Doyle & Glover thm. 17.1 fail there), or the Parrott lower bound from D11 when no
+        tried gamma was refuted. The optimum lies in ``[gamma_lower, gamma]``.
     rtol : float
         Relative bisection tolerance: ``gamma / gamma_lower - 1 <= rtol`` unless the search
-        reached ``gamma_lower == 0``.
+        reached ``gamma_lower == 0``, or a level where the conditions hold but SLICOT built
+        no stabilizing controller (rounding at the optimum) was taken as not achieved
+        without being refuted; then the bracket is wider and only what was proved is said.
     achieved_norm : float
         ``||F_l(P, K)||_inf`` computed by AB13DD on the rebuilt closed loop.
     peak_frequency : float
@@ -103,6 +123,10 @@ class HinfResult:
             "rcond": list(self.rcond),
             "evaluations": self.evaluations,
         }
+
+    def __iter__(self):
+        """Unpack as python-control's ``hinfsyn``: ``K, CL, gam, rcond = hinfsyn(P, nmeas, ncon)``."""
+        return iter((self.controller, self.closed_loop, self.gamma, self.rcond))
 
     @classmethod
     def from_dict(cls, record: dict) -> "HinfResult":
@@ -320,32 +344,140 @@ def _balanced(P) -> control.StateSpace:
     return control.ss(A, B, C, P.D)
 
 
+def riccati_infeasibility(P, nmeas: int, ncon: int, gamma: float) -> str | None:
+    """Why no stabilizing controller reaches ``||F_l(P, K)||_inf < gamma``, or None.
+
+    The conditions of Zhou, Doyle & Glover (1996), thm. 17.1, checked directly: (i) gamma
+    above the D11 bound; (ii) the Hamiltonian H of the X equation has no eigenvalue on the
+    imaginary axis, its stable subspace [U1; U2] has U1 invertible and X = U2 U1^-1 >= 0;
+    (iii) the same for Y (the dual equation); (iv) rho(X Y) < gamma^2. With
+
+        R = [D11 D12]' [D11 D12] - diag(gamma^2 I, 0),
+        H = [A 0; -C1'C1 -A'] - [B; -C1' [D11 D12]] R^-1 [[D11 D12]' C1, B'],
+
+    the conditions hold in the plant's own coordinates (they are invariant under the
+    orthogonal and input/output scalings SB10PD uses to normalize D12 and D21), and D22
+    does not enter them (loop shifting). A condition counts as failed only when it fails
+    clearly (eigenvalues on the axis to 1e-10 of ||H||, negative eigenvalues of X beyond
+    1e-8 of ||X||, rho beyond gamma^2 by 1e-8; nothing when gamma is within rounding of the
+    D11 bound, where R is singular), so None means "not refuted", not "achieved": a
+    controller is achieved only when one is built and checked.
+    """
+    P = as_statespace(P, "P")
+    _check_problem(P, nmeas, ncon)
+    return _refutation(_partition(P, nmeas, ncon), _parrott_bound(P, nmeas, ncon), float(gamma))
+
+
+def _refutation(parts, floor, gamma):
+    """Kernel of :func:`riccati_infeasibility` on a partitioned plant and its D11 bound."""
+    A, B1, B2, C1, C2, D11, D12, D21, _ = parts
+    if gamma <= floor:
+        return f"gamma = {gamma:.6g} is not above the D11 (Parrott) bound {floor:.6g}"
+    X, why = _riccati(A, np.hstack([B1, B2]), C1, np.hstack([D11, D12]), B1.shape[1], gamma)
+    if why:
+        return f"X equation: {why}"
+    Y, why = _riccati(A.T, np.hstack([C1.T, C2.T]), B1.T, np.vstack([D11, D21]).T, C1.shape[0], gamma)
+    if why:
+        return f"Y equation: {why}"
+    rho = float(np.max(np.abs(np.linalg.eigvals(X @ Y)))) if A.size else 0.0
+    if rho > gamma**2 * (1.0 + _COUPLING_RTOL):
+        return f"rho(X Y) = {rho:.6g} is not below gamma^2 = {gamma**2:.6g}"
+    return None
+
+
+def _riccati(A, B, C1, D1, nw, gamma):
+    """(X, None) with X the stabilizing solution of the H-infinity Riccati equation of
+    thm. 17.1, or (None, reason) when it does not exist or is not positive semidefinite."""
+    n = A.shape[0]
+    if n == 0:
+        return np.zeros((0, 0)), None
+    R = D1.T @ D1
+    R[:nw, :nw] -= gamma**2 * np.eye(nw)
+    if np.linalg.cond(R) > _SUBSPACE_COND:
+        return np.zeros((n, n)), None   # gamma at the D11 bound to rounding: nothing is refuted
+    left = np.vstack([B, -C1.T @ D1])
+    right = np.linalg.solve(R, np.hstack([D1.T @ C1, B.T]))
+    H = np.empty((2 * n, 2 * n))
+    H[:n, :n], H[:n, n:], H[n:, :n], H[n:, n:] = A, 0.0, -C1.T @ C1, -A.T
+    H -= left @ right
+    # Balancing (a diagonal similarity) keeps the eigenvalues and makes them accurate when
+    # R^-1 is large (gamma near the D11 bound); the axis test is relative to each eigenvalue.
+    Hb, T = scipy.linalg.matrix_balance(H, permute=False, separate=True)
+    scale = T[0]
+    lam = np.linalg.eigvals(Hb)
+    floor = 100.0 * np.finfo(float).eps * np.linalg.norm(Hb, 1)
+    on_axis = lam[np.abs(lam.real) <= _AXIS_RTOL * np.abs(lam) + floor]
+    if on_axis.size:
+        return None, (f"its Hamiltonian has eigenvalues on the imaginary axis (e.g. {on_axis[0]:.4g}), "
+                      "so no stabilizing solution exists")
+    try:
+        _, Z, stable = scipy.linalg.schur(Hb, output="real", sort="lhp")
+    except np.linalg.LinAlgError:
+        return np.zeros((n, n)), None   # reordering moved eigenvalues across the axis: undecided
+    if stable != n:
+        return None, f"its Hamiltonian has {stable} stable eigenvalues, not {n}"
+    Z = Z[:, :n] * scale[:, None]
+    Z, _ = np.linalg.qr(Z)          # an orthonormal basis of H's own stable subspace
+    U1, U2 = Z[:n, :n], Z[n:, :n]
+    sv = scipy.linalg.svdvals(U1)
+    if sv[-1] < sv[0] / _SUBSPACE_COND:
+        return None, "the stable subspace is not complementary (the solution is unbounded)"
+    X = np.linalg.solve(U1.T, U2.T).T
+    X = 0.5 * (X + X.T)
+    eig = np.linalg.eigvalsh(X)
+    # X = U2 U1^-1 with [U1; U2] orthonormal: its rounding error scales with ||U1^-1|| >= 1,
+    # so X = 0 (e.g. the optimum at the D11 bound) is not refuted by -1e-16 eigenvalues
+    if eig[0] < -_PSD_RTOL * max(np.abs(eig).max(), 1.0 / sv[-1]):
+        return None, f"the solution is not positive semidefinite (eigenvalue {eig[0]:.4g})"
+    return X, None
+
+
 class _Search:
-    """SB10AD calls at single gammas; the closed loop of each is rebuilt and checked stable,
-    and the norm of the one finally returned is checked against its gamma."""
+    """SLICOT calls at single gammas; the closed loop of each is rebuilt and checked stable,
+    the norm of the one finally returned is checked against its gamma, and a gamma without
+    a controller counts as proved infeasible only when :func:`riccati_infeasibility` says so."""
 
     def __init__(self, P, nmeas, ncon, rtol):
         self.P, self.nmeas, self.ncon = P, nmeas, ncon
         self.slack = _NORM_SLACK_FRACTION * rtol
         self.evaluations = 0
+        self.parts = _partition(P, nmeas, ncon)
+        self.floor = _parrott_bound(P, nmeas, ncon)
+        self.proved = self.floor   # largest gamma proved infeasible
 
     def attempt(self, gamma):
-        """(gamma, K, closed loop, margin, rcond) when SB10AD succeeds with a stable loop, else None."""
-        P = self.P
+        """(gamma, K, closed loop, margin, rcond) when the Riccati conditions are not refuted
+        and a controller with a stable loop is built, else None; ``proved`` rises to each
+        gamma the conditions refute. SLICOT's central controller can stabilize the loop at a
+        gamma it does not achieve (SB10RD checks only that I - X Y / gamma^2 is invertible),
+        so the conditions decide, not the controller."""
         self.evaluations += 1
+        if _refutation(self.parts, self.floor, gamma):
+            self.proved = max(self.proved, gamma)
+            return None
+        trial, info = self._sb10(slycot.sb10ad, gamma, job=4)
+        if trial is None and info == 6:
+            # SB10AD's own D11 floor, possibly the overwritten workspace slot: not a proof
+            trial, _ = self._sb10(slycot.sb10fd, gamma)
+        return trial
+
+    def _sb10(self, routine, gamma, **options):
+        """(trial or None, SLICOT info) from SB10AD or SB10FD at one gamma."""
+        P = self.P
         try:
-            out = slycot.sb10ad(P.nstates, P.ninputs, P.noutputs, self.ncon, self.nmeas, gamma,
-                                P.A, P.B, P.C, P.D, job=4)
+            out = routine(P.nstates, P.ninputs, P.noutputs, self.ncon, self.nmeas, gamma,
+                          P.A, P.B, P.C, P.D, **options)
         except SlycotArithmeticError as exc:
             if exc.info in _INFEASIBLE_INFO:
-                return None
-            raise DesignError(f"SB10AD failed at gamma={gamma:.6g} (info {exc.info}): {exc}") from exc
-        K = control.ss(out[1], out[2], out[3], out[4])
+                return None, exc.info
+            raise DesignError(f"SLICOT failed at gamma={gamma:.6g} (info {exc.info}): {exc}") from exc
+        ak, bk, ck, dk = out[1:5] if routine is slycot.sb10ad else out[:4]
+        K = control.ss(ak, bk, ck, dk)
         N = lft_lower(P, K)
         margin = -float(np.max(np.linalg.eigvals(N.A).real)) if N.nstates else np.inf
         if not margin > 0.0:
-            return None
-        return gamma, K, N, margin, tuple(float(r) for r in out[-1])
+            return None, 0
+        return (gamma, K, N, margin, tuple(float(r) for r in out[-1])), 0
 
     def verified(self, feasible):
         """The lowest-gamma result whose closed-loop norm (AB13DD) is within its gamma, with the norm."""
@@ -387,7 +519,8 @@ def _bisect(P, nmeas, ncon, low, high, rtol, gamma_max) -> HinfResult:
             feasible.append(trial)
             high = mid
     gamma, K, N, norm, peak, margin, rcond = search.verified(feasible)
-    return HinfResult(K, N, float(gamma), float(low), rtol, norm, peak, margin, rcond, search.evaluations)
+    lower = min(search.proved, low) if low > 0.0 else 0.0
+    return HinfResult(K, N, float(gamma), float(lower), rtol, norm, peak, margin, rcond, search.evaluations)
 
 
 def _first_step(low, high, rtol) -> float:

@@ -1,4 +1,5 @@
 import json
+import warnings
 
 import control
 import cvxpy as cp
@@ -8,7 +9,9 @@ import scipy.linalg
 
 from ilcbase.errors import AssumptionError, ConfigError, DesignError, ModelError
 from ilcbase.lti import freqresp
-from robust.hinf import HinfResult, check_hinf_assumptions, hinf_norm, hinf_synthesis, hinfsyn
+from robust.hinf import (HinfResult, check_hinf_assumptions, hinf_norm, hinf_synthesis, hinfsyn,
+                         riccati_infeasibility)
+from robust.lft import lft_lower
 
 
 def lmi_optimal_gamma(P, nmeas, ncon):
@@ -158,3 +161,80 @@ def test_bad_arguments():
 def test_unreachable_gamma_raises_instead_of_returning_inf():
     with pytest.raises(DesignError, match="no stabilizing controller achieves .* <= 5"):
         hinf_synthesis(scherer_example(), 1, 1, gamma_range=(1.0, 2.0), gamma_max=5.0)
+
+
+def _random_plant(rng, n, nw, ncon, nz, nmeas, d22=False):
+    """A stable random generalized plant; D12, D21 have full rank almost surely."""
+    A = rng.standard_normal((n, n))
+    A -= (np.linalg.eigvals(A).real.max() + 0.2 + rng.random()) * np.eye(n)
+    B, C = rng.standard_normal((n, nw + ncon)), rng.standard_normal((nz + nmeas, n))
+    D = rng.standard_normal((nz + nmeas, nw + ncon))
+    if not d22:
+        D[nz:, nw:] = 0.0
+    return control.ss(A, B, C, D)
+
+
+# (nw, ncon, nz, nmeas) for which SB10AD's D11 floor is read from a workspace slot the second
+# DGESVD call overwrites (with its optimal workspace size, 67 or 201 on OpenBLAS): SB10AD
+# then refuses every gamma below that number with info = 6 (issue 12).
+SB10AD_FLOOR_SIZES = [(3, 1, 2, 2), (2, 1, 3, 1), (5, 1, 4, 2)]
+
+
+@pytest.mark.parametrize("sizes", SB10AD_FLOOR_SIZES)
+def test_sb10ad_floor_is_not_taken_as_proof(sizes):
+    # A 1-state plant of the issue's kind; before the fix every such plant gave gamma ~ 67
+    # (or ~ 201) with a "lower bound" just below it, whatever its optimum.
+    nw, ncon, nz, nmeas = sizes
+    P = _random_plant(np.random.default_rng(3), 1, nw, ncon, nz, nmeas)
+    res = hinfsyn(P, nmeas, ncon)
+    reference = lmi_optimal_gamma(P, nmeas, ncon)
+    # The LMI optimum is a feasible point accurate to ~1e-6 relative (interior point, tol 1e-9);
+    # the bisection brackets the optimum to rtol = 1e-3.
+    assert res.gamma_lower <= reference * (1 + 1e-6)
+    assert res.gamma <= reference * (1 + 1e-3)
+    assert res.achieved_norm <= res.gamma * (1 + res.rtol / 10)
+    # the lower bound is one the toolkit refutes itself; the level returned is not refuted
+    assert riccati_infeasibility(P, nmeas, ncon, res.gamma_lower)
+    assert riccati_infeasibility(P, nmeas, ncon, res.gamma) is None
+
+
+def test_riccati_conditions_refute_below_the_optimum_and_not_above():
+    P = scherer_example()
+    optimum = lmi_optimal_gamma(P, 1, 1)
+    assert riccati_infeasibility(P, 1, 1, optimum * (1 - 1e-4)) is not None
+    assert riccati_infeasibility(P, 1, 1, optimum * (1 + 1e-4)) is None
+    assert "D11 (Parrott) bound" in riccati_infeasibility(P, 1, 1, 0.0)
+
+
+def test_fifty_random_plants_against_python_control():
+    # control.hinfsyn (SB10AD job 3: bisection, then a scan down in steps of 0.1) reports the
+    # last level whose loop was stable, which can be far below what its controller achieves
+    # (SB10RD does not check rho(X Y) < gamma^2); so we compare with the H-infinity norm its
+    # controller actually achieves: ours <= theirs * 1.001 (our bisection rtol is 1e-3), and our
+    # proved lower bound can never exceed a norm some controller achieves. About 10 s of CPU,
+    # two thirds of it python-control's (its bisection starts at 1e100 and its scan steps by
+    # 0.1): the issue's acceptance asks for 50 plants.
+    rng = np.random.default_rng(1200)
+    compared = 0
+    for _ in range(50):
+        ncon, nmeas = (int(k) for k in rng.integers(1, 3, size=2))
+        sizes = (nmeas + int(rng.integers(0, 3)), ncon, ncon + int(rng.integers(0, 3)), nmeas)
+        P = _random_plant(rng, int(rng.integers(1, 5)), *sizes, d22=bool(rng.random() < 0.5))
+        ours = hinfsyn(P, nmeas, ncon)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            K, _, _, _ = control.hinfsyn(P, nmeas, ncon)
+        N = lft_lower(P, K)
+        if np.max(np.linalg.eigvals(N.A).real) >= 0:
+            continue
+        theirs = hinf_norm(N)[0]
+        assert ours.gamma <= theirs * 1.001
+        assert ours.gamma_lower <= theirs * (1 + 1e-9)
+        compared += 1
+    assert compared >= 45
+
+
+def test_result_unpacks_like_python_control(thesis_mq):
+    res = hinfsyn(thesis_mq, 1, 1)
+    K, CL, gam, rcond = res
+    assert K is res.controller and CL is res.closed_loop and gam == res.gamma and rcond == res.rcond
