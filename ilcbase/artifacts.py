@@ -10,8 +10,19 @@ An artifact is one JSON document, plus an optional ``.npz`` file beside it for l
 
 Writes are atomic (temporary file in the same directory, then ``os.replace``), and the
 ``.npz`` is written before the JSON that records its hash, so a JSON file on disk always
-describes complete data. By convention a stage stores its main system under
-``payload["system"]`` (see :func:`read_system`).
+describes complete data. Both are written under the artifact's lock (:mod:`ilcbase.locks`),
+so concurrent writers of one artifact leave a matching pair. By convention a stage stores
+its main system under ``payload["system"]`` (see :func:`read_system`).
+
+Integrity: the JSON's last field, ``"integrity": {"sha256": ...}``, is the SHA-256 of the
+rest of the document in canonical form (sorted keys, no spaces), which includes the
+``.npz``'s own hash; :func:`read_artifact` recomputes both and refuses a file that was
+modified after it was written. Documents without that field (hand-written models, files of
+earlier versions) are read unverified.
+
+A temporary file holds an ``flock`` while it is written; one whose writer died (SIGKILL,
+power loss) holds none and is removed by the next write in its directory
+(:func:`remove_stale_temporaries`).
 """
 
 from __future__ import annotations
@@ -23,7 +34,9 @@ import io
 import json
 import os
 import platform
+import re
 import tempfile
+import time
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -32,13 +45,23 @@ from typing import Any, Iterator, Mapping
 import control
 import numpy as np
 
-from .errors import ArtifactError, ModelError
+from .errors import ArtifactError, ConfigError, ModelError
+from .locks import artifact_lock
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - Windows: temporaries are not locked, only aged
+    fcntl = None
 
 __all__ = [
     "SCHEMA_VERSION",
     "Artifact",
     "atomic_write",
     "sha256_file",
+    "document_digest",
+    "artifact_files",
+    "remove_stale_temporaries",
+    "check_output",
     "package_versions",
     "provenance",
     "write_artifact",
@@ -55,6 +78,9 @@ SCHEMA_VERSION = 1
 _UMASK = os.umask(0o022)
 os.umask(_UMASK)  # read the process umask: mkstemp creates 0600 files, artifacts should not be private
 _VERSIONED = ("ilc-toolkit", "numpy", "scipy", "control", "slycot", "cvxpy", "matplotlib")
+# mkstemp's names: ".<target>." + 8 characters + ".tmp"
+_TEMPORARY = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp$")
+_TEMPORARY_MIN_AGE = 5.0   # seconds: a temporary this young may be between mkstemp and flock
 
 
 @contextlib.contextmanager
@@ -62,22 +88,85 @@ def atomic_write(path: str | os.PathLike, mode: str = "w") -> Iterator[io.IOBase
     """Open a temporary file beside ``path``; on success rename it onto ``path``.
 
     If the body raises (or the process is interrupted), the temporary file is removed and
-    ``path`` keeps its previous content, so no reader ever sees a half-written file.
+    ``path`` keeps its previous content, so no reader ever sees a half-written file. The
+    temporary is locked while it is written, so :func:`remove_stale_temporaries` can tell
+    one of a dead writer from one being written.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        if fcntl is not None:
+            fcntl.flock(fd, fcntl.LOCK_EX)
         with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as handle:
             yield handle
             handle.flush()
             os.fsync(handle.fileno())
-        os.chmod(tmp, 0o666 & ~_UMASK)
-        os.replace(tmp, path)
+            os.chmod(tmp, 0o666 & ~_UMASK)
+            os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def remove_stale_temporaries(directory: str | os.PathLike) -> list[Path]:
+    """Remove the temporaries of dead writers in ``directory`` (not recursive); return them.
+
+    A temporary counts as stale when no process holds its lock (its writer died: the kernel
+    released the lock) and it is older than a few seconds (a live writer locks it right
+    after creating it). Files not named like :func:`atomic_write`'s temporaries are kept.
+    """
+    directory = Path(directory)
+    removed = []
+    try:
+        entries = list(os.scandir(directory))
+    except (FileNotFoundError, NotADirectoryError, PermissionError):
+        return removed
+    now = time.time()
+    for entry in entries:
+        if not (_TEMPORARY.match(entry.name) and entry.is_file(follow_symlinks=False)):
+            continue
+        with contextlib.suppress(OSError):
+            if now - entry.stat(follow_symlinks=False).st_mtime < _TEMPORARY_MIN_AGE:
+                continue
+            if _unlocked(entry.path):
+                os.unlink(entry.path)
+                removed.append(Path(entry.path))
+    return removed
+
+
+def _unlocked(path: str) -> bool:
+    if fcntl is None:  # pragma: no cover - no lock to ask; age alone decides
+        return True
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        return True
+    except BlockingIOError:
+        return False
+    finally:
+        os.close(fd)
+
+
+def check_output(path: str | os.PathLike | None, option: str = "-o") -> Path:
+    """Validate an output file name before any work is done; return it as a Path.
+
+    Refuses an empty name, an existing directory, a parent that is a file, and a directory
+    the process cannot write, each with a :class:`ConfigError` naming ``option`` and the path.
+    """
+    if path is None or not str(path).strip():
+        raise ConfigError(f"{option} '{'' if path is None else path}': expected a file name, e.g. out/result.json")
+    path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"{option} '{path}' is a directory; expected a file name, e.g. {path / 'result.json'}")
+    parent = next((p for p in (path.parent, *path.parent.parents) if p.exists()), Path("."))
+    if not parent.is_dir():
+        raise ConfigError(f"{option} '{path}': '{parent}' is a file, not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ConfigError(f"{option} '{path}': directory '{parent}' is not writable (read-only file system or "
+                          "permissions); choose another output")
+    return path
 
 
 def sha256_file(path: str | os.PathLike) -> str:
@@ -190,51 +279,90 @@ def write_artifact(
     path = Path(path)
     document: dict[str, Any] = {"kind": kind, "schema": SCHEMA_VERSION, "payload": jsonable(dict(payload))}
     document["arrays"] = None
-    if arrays:
-        npz_path = path.with_suffix(".npz")
-        with atomic_write(npz_path, "wb") as handle:
-            np.savez_compressed(handle, **{k: np.asarray(v) for k, v in arrays.items()})
-        document["arrays"] = {
-            "file": npz_path.name,
-            "sha256": sha256_file(npz_path),
-            "names": sorted(arrays),
-        }
-    document["provenance"] = provenance(kind, inputs=inputs, config=config, created=created)
-    text = json.dumps(document, indent=1, sort_keys=False) + "\n"
-    with atomic_write(path, "w") as handle:
-        handle.write(text)
+    record = provenance(kind, inputs=inputs, config=config, created=created)
+    with artifact_lock(path):
+        remove_stale_temporaries(path.parent)
+        if arrays:
+            npz_path = path.with_suffix(".npz")
+            with atomic_write(npz_path, "wb") as handle:
+                np.savez_compressed(handle, **{k: np.asarray(v) for k, v in arrays.items()})
+            document["arrays"] = {"file": npz_path.name, "sha256": sha256_file(npz_path), "names": sorted(arrays)}
+        document["provenance"] = record
+        # the digest of the document as it will be read back (tuples as lists, NaN as NaN)
+        document["integrity"] = {"sha256": document_digest(json.loads(json.dumps(document)))}
+        text = json.dumps(document, indent=1, sort_keys=False) + "\n"
+        with atomic_write(path, "w") as handle:
+            handle.write(text)
     return path
 
 
+def document_digest(document: Mapping[str, Any]) -> str:
+    """SHA-256 of an artifact document without its ``integrity`` field, in canonical JSON."""
+    body = {k: v for k, v in document.items() if k != "integrity"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+def artifact_files(path: str | os.PathLike) -> list[Path]:
+    """The files an artifact consists of: its JSON and, if it has one, its ``.npz``."""
+    path = Path(path)
+    files = [path]
+    try:
+        meta = json.loads(path.read_text(encoding="utf-8")).get("arrays")
+    except (OSError, ValueError, AttributeError):
+        return files
+    if isinstance(meta, dict) and isinstance(meta.get("file"), str) and _plain_name(meta["file"]):
+        files.append(path.with_name(meta["file"]))
+    return files
+
+
 def read_artifact(path: str | os.PathLike, kind: str | tuple[str, ...] | None = None) -> Artifact:
-    """Read an artifact, checking its kind and the integrity of its ``.npz`` sidecar."""
+    """Read an artifact, checking its kind and that neither its JSON nor its ``.npz`` sidecar
+    was modified after it was written."""
     path = Path(path)
     if not path.is_file():
-        raise ArtifactError(f"artifact '{path}': file not found")
+        raise ArtifactError(f"artifact '{path}': file not found" if not path.exists()
+                            else f"artifact '{path}': not a file")
     try:
-        document = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ArtifactError(f"artifact '{path}': not valid JSON ({exc.msg} at line {exc.lineno})") from exc
-    if not isinstance(document, dict) or "kind" not in document or "payload" not in document:
-        raise ArtifactError(f"artifact '{path}': missing 'kind' or 'payload'; not a toolkit artifact")
+        return _read_verified(path, kind)
+    except _Modified:
+        pass
+    # a writer may have been between its two renames: read again while holding its lock
+    try:
+        with artifact_lock(path):
+            return _read_verified(path, kind)
+    except _Modified as exc:
+        raise ArtifactError(f"artifact '{path}' was modified after it was written: {exc}; "
+                            "rerun the command that wrote it") from None
+    except OSError:  # a read-only directory: no lock to take, the first reading stands
+        raise ArtifactError(f"artifact '{path}' was modified after it was written; "
+                            "rerun the command that wrote it") from None
+
+
+class _Modified(Exception):
+    """An artifact's content does not match the hashes recorded when it was written."""
+
+
+def _read_verified(path: Path, kind) -> Artifact:
+    document = _load_document(path)
     wanted = (kind,) if isinstance(kind, str) else kind
     if wanted and document["kind"] not in wanted:
         raise ArtifactError(
             f"artifact '{path}': holds a '{document['kind']}'; expected {' or '.join(repr(k) for k in wanted)}"
         )
+    integrity = document.get("integrity")
+    if integrity is not None and (not isinstance(integrity, dict) or integrity.get("sha256") != document_digest(document)):
+        raise _Modified("its content does not match the sha256 recorded in its 'integrity' field")
     arrays: dict[str, np.ndarray] = {}
     meta = document.get("arrays")
     if meta:
-        npz_path = path.with_name(meta["file"])
-        if not npz_path.is_file():
-            raise ArtifactError(f"artifact '{path}': its array file '{npz_path}' is missing")
+        npz_path = _array_file(path, meta)
         if sha256_file(npz_path) != meta["sha256"]:
-            raise ArtifactError(
-                f"artifact '{path}': array file '{npz_path}' does not match the recorded sha256; "
-                "it was changed after the artifact was written"
-            )
-        with np.load(npz_path, allow_pickle=False) as data:
-            arrays = {name: data[name] for name in data.files}
+            raise _Modified(f"its array file '{npz_path}' does not match the recorded sha256")
+        try:
+            with np.load(npz_path, allow_pickle=False) as data:
+                arrays = {name: data[name] for name in data.files}
+        except (ValueError, OSError, EOFError) as exc:
+            raise ArtifactError(f"artifact '{path}': array file '{npz_path}' is unreadable ({exc})") from exc
     return Artifact(
         kind=document["kind"],
         payload=document["payload"],
@@ -242,6 +370,35 @@ def read_artifact(path: str | os.PathLike, kind: str | tuple[str, ...] | None = 
         path=path,
         arrays=arrays,
     )
+
+
+def _load_document(path: Path) -> dict:
+    try:
+        document = json.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ArtifactError(f"artifact '{path}': not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset "
+                            f"{exc.start}); not a toolkit artifact or damaged") from None
+    except json.JSONDecodeError as exc:
+        raise ArtifactError(f"artifact '{path}': not valid JSON ({exc.msg} at line {exc.lineno})") from exc
+    if not isinstance(document, dict) or "kind" not in document or not isinstance(document.get("payload"), dict):
+        raise ArtifactError(f"artifact '{path}': missing 'kind' or 'payload'; not a toolkit artifact")
+    return document
+
+
+def _array_file(path: Path, meta) -> Path:
+    if not (isinstance(meta, dict) and isinstance(meta.get("file"), str) and isinstance(meta.get("sha256"), str)):
+        raise ArtifactError(f"artifact '{path}': field 'arrays' must hold 'file' and 'sha256'")
+    if not _plain_name(meta["file"]):
+        raise ArtifactError(f"artifact '{path}': arrays.file '{meta['file']}' is not a file name beside the "
+                            "artifact; an artifact's array file must be in its own directory")
+    npz_path = path.with_name(meta["file"])
+    if not npz_path.is_file():
+        raise ArtifactError(f"artifact '{path}': its array file '{npz_path}' is missing")
+    return npz_path
+
+
+def _plain_name(name: str) -> bool:
+    return name not in ("", ".", "..") and Path(name).name == name and "/" not in name and "\\" not in name
 
 
 def read_system(path: str | os.PathLike, kind: str | tuple[str, ...] | None = None, key: str = "system"):

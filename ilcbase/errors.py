@@ -13,6 +13,7 @@ __all__ = [
     "AssumptionError",
     "DesignError",
     "ArtifactError",
+    "LockError",
 ]
 
 
@@ -42,3 +43,7 @@ class DesignError(ToolkitError, RuntimeError):
 
 class ArtifactError(DataError):
     """An artifact file is missing, corrupt, or of another kind than expected."""
+
+
+class LockError(ToolkitError, RuntimeError):
+    """A case directory or artifact is in use by another process (the command line exits 4)."""

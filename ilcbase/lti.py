@@ -29,11 +29,13 @@ _CHUNK_BYTES = 32 * 2**20
 
 
 def as_lti(sys, name: str = "sys") -> control.LTI:
-    """Return ``sys`` if it is a python-control TransferFunction or StateSpace, else raise.
+    """Return ``sys`` if it is a python-control TransferFunction or StateSpace with finite
+    coefficients, else raise.
 
     Scalars are accepted as static gains (a continuous ``TransferFunction``).
     """
     if isinstance(sys, (control.TransferFunction, control.StateSpace)):
+        _check_finite(sys, name)
         return sys
     if isinstance(sys, (int, float, np.integer, np.floating)) and np.isfinite(sys):
         return control.tf([float(sys)], [1.0])
@@ -47,10 +49,35 @@ def as_statespace(sys, name: str = "sys") -> control.StateSpace:
     sys = as_lti(sys, name)
     if isinstance(sys, control.StateSpace):
         return sys
+    for i, j in np.ndindex(sys.noutputs, sys.ninputs):
+        num, den = np.trim_zeros(np.asarray(sys.num[i][j], float), "f"), np.trim_zeros(np.asarray(sys.den[i][j], float), "f")
+        if den.size == 0:
+            raise ModelError(f"'{name}': the denominator of entry ({i}, {j}) is zero")
+        if num.size > den.size:
+            raise ModelError(f"'{name}' is improper: entry ({i}, {j}) has numerator degree {num.size - 1} > "
+                             f"denominator degree {den.size - 1}; a state-space realization needs a proper system")
     try:
-        return control.ss(sys)
-    except Exception as exc:  # python-control raises several types for improper systems
-        raise ModelError(f"'{name}': no state-space realization ({exc}); is it improper?") from exc
+        realization = control.ss(sys)
+    except Exception as exc:  # python-control raises several types
+        raise ModelError(f"'{name}': no state-space realization ({exc})") from exc
+    _check_finite(realization, name, "its state-space realization")
+    return realization
+
+
+def _check_finite(sys, name: str, what: str = "") -> None:
+    """Raise naming the first non-finite coefficient (NaN or inf), with what usually causes it."""
+    if isinstance(sys, control.StateSpace):
+        arrays = {m: np.asarray(getattr(sys, m), float) for m in "ABCD"}
+    else:
+        arrays = {f"{part}[{i}][{j}]": np.asarray(getattr(sys, part)[i][j], float)
+                  for part in ("num", "den") for i in range(sys.noutputs) for j in range(sys.ninputs)}
+    for label, values in arrays.items():
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            where = f"{what} " if what else ""
+            raise ModelError(f"'{name}': {where}{label} has non-finite value {values.ravel()[bad[0]]} at index "
+                             f"{int(bad[0])}; expected finite coefficients (a model estimated from data with "
+                             "NaN or overflowing values, e.g. 1e300, or a damaged file)")
 
 
 def check_siso(sys, name: str = "sys") -> control.LTI:

@@ -12,8 +12,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ilcbase.artifacts import decode_system, read_artifact, write_artifact
+from ilcbase.artifacts import check_output, decode_system, read_artifact, write_artifact
 from ilcbase.errors import ConfigError
+from ilcbase.lti import as_lti
 from ilcbase.progress import status
 from robust import robust_performance
 
@@ -46,10 +47,12 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    output = check_output(args.output, "-o")     # before any work: nothing is written on bad input
     inputs = {"plant": args.plant, "controller": args.controller}
-    Gn = system_file(args.plant, "--plant", kinds=_PLANT_KINDS)
+    Gn = as_lti(system_file(args.plant, "--plant", kinds=_PLANT_KINDS), f"--plant {args.plant}")
     controller = _read_artifact(args.controller, "--controller")
-    C = decode_system(controller.payload["system"], f"--controller '{args.controller}', field 'system'")
+    C = as_lti(decode_system(controller.payload["system"], f"--controller '{args.controller}', field 'system'"),
+               f"--controller {args.controller}")
     W1 = _weight(args.w1, "--w1", controller, "w1", inputs)
     W2 = _weight(args.w2, "--w2", controller, "w2", inputs)
     F = low_pass(args.filter, "--filter", inputs) if args.filter else None
@@ -64,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
     arrays = {"omega": result.omega, "direct": result.direct, "nominal": result.nominal,
               "stability": result.stability, "mu_upper": result.mu.upper, "mu_lower": result.mu.lower}
     config = {"omega": args.omega, "filter": args.filter, "w1": args.w1, "w2": args.w2}
-    written = write_artifact(args.output, "analysis", payload, arrays=arrays, inputs=inputs, config=config)
+    written = write_artifact(output, "analysis", payload, arrays=arrays, inputs=inputs, config=config)
     _summary(result, written)
     return 0
 

@@ -2,19 +2,49 @@
 
 Each subcommand lives in its own module of this package and exposes
 ``register(subparsers)``, which adds its parser and sets ``handler`` to a function
-``(args) -> int``. Errors the toolkit raises on purpose become one line on stderr and exit
-code 2; no subcommand writes a partial artifact (they write through the atomic writer).
+``(args) -> int``. No subcommand writes a partial artifact (they write through the atomic
+writer), and :func:`main` is the one error boundary: every failure becomes one line on
+stderr naming the file or value and what to do (the traceback only with ``--debug``).
+
+Exit codes:
+
+=====  ===========================================================================
+0      success
+1      an unexpected internal error (a bug: rerun with --debug and report it)
+2      bad input or usage: a toolkit error (file, field, value named), a file that
+       cannot be read or written (permissions, read-only file system, a directory
+       where a file is needed, ...), a file that is not UTF-8 text
+3      ``ilc design --require-rp``: the robust performance condition (5.1) fails
+4      a resource problem, not the input: disk full or quota exceeded, out of memory,
+       the case directory or artifact in use by another process (see ``--wait``)
+130    interrupted (Ctrl-C); 143 terminated (SIGTERM): rerun to resume
+=====  ===========================================================================
 """
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import logging
-import sys
+import os
 
-from ilcbase.errors import ToolkitError
-from ilcbase.progress import set_quiet
+# BLAS threads only contend on the toolkit's small matrices (tens of states): one per
+# process is faster (a plain `ilc run` took 1.9x as long with OpenBLAS' default threads).
+# OpenBLAS reads these when numpy loads it, so they are set here, before the imports below
+# bring in numpy, and child processes inherit them; an explicit setting wins.
+for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")
+
+import argparse  # noqa: E402  (after the thread limits)
+import errno  # noqa: E402
+import importlib  # noqa: E402
+import logging  # noqa: E402
+import signal  # noqa: E402
+import sys  # noqa: E402
+import traceback  # noqa: E402
+from importlib import metadata  # noqa: E402
+from pathlib import PurePath  # noqa: E402
+
+from ilcbase.errors import LockError, ToolkitError  # noqa: E402
+from ilcbase.locks import set_wait  # noqa: E402
+from ilcbase.progress import set_quiet  # noqa: E402
 
 __all__ = ["main", "COMMANDS"]
 
@@ -22,9 +52,32 @@ __all__ = ["main", "COMMANDS"]
 COMMANDS: tuple[str, ...] = ("identify", "reduce", "analyze", "design", "export", "simulate", "adaptive", "report", "run", "config")
 
 EXIT_OK = 0
+EXIT_BUG = 1
 EXIT_ERROR = 2
 EXIT_RP_NOT_ACHIEVED = 3   # ilc design --require-rp: the robust performance condition (5.1) fails
+EXIT_RESOURCE = 4
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
+
+# OS errors that are the environment's, not the input's: exit 4
+_RESOURCE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.ENOMEM, errno.EMFILE, errno.ENFILE}
+_ADVICE = {
+    errno.EACCES: "check the permissions of the file and its directory",
+    errno.EPERM: "the operation is not permitted (permissions, or an immutable file: lsattr)",
+    errno.EROFS: "the file system is read-only; choose an output on a writable one",
+    errno.ENOSPC: "the disk is full; free some space and rerun (finished stages are kept)",
+    errno.EDQUOT: "the disk quota is exceeded; free some space and rerun (finished stages are kept)",
+    errno.EISDIR: "it is a directory; give a file name",
+    errno.ENOTDIR: "a part of the path is a file, not a directory",
+    errno.ENOENT: "no such file or directory; check the path",
+    errno.EEXIST: "it exists and is in the way; remove it or choose another path",
+    errno.ENAMETOOLONG: "the name is too long; choose a shorter path",
+    errno.ENOMEM: "out of memory; reduce the problem size",
+}
+
+
+class _Terminated(BaseException):
+    """SIGTERM, raised in the main thread so atomic writers remove their temporaries."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -33,8 +86,13 @@ def build_parser() -> argparse.ArgumentParser:
         description="Identify a plant from closed-loop data, design a robust ILC controller, "
         "export it, and simulate it before it goes on the rig.",
     )
+    parser.add_argument("--version", action="version", version=f"ilc {_version()}")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bars or status lines")
     parser.add_argument("-v", "--verbose", action="store_true", help="log details to stderr")
+    parser.add_argument("--debug", action="store_true", help="print the traceback of an error")
+    parser.add_argument("--wait", type=float, default=0.0, metavar="SECONDS",
+                        help="wait up to SECONDS for a case directory another `ilc run` is using (default: "
+                        "exit at once with exit code 4)")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMANDS:
         importlib.import_module(f"ilccli.{name}").register(subparsers)
@@ -45,20 +103,93 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     set_quiet(args.quiet)
-    console = logging.StreamHandler(sys.stderr)
-    # the handler's own level keeps INFO records meant for log files (ilc run) off the console
-    console.setLevel(logging.DEBUG if args.verbose else logging.WARNING)
-    console.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
-    logging.getLogger().handlers[:] = [console]
-    logging.getLogger().setLevel(logging.DEBUG if args.verbose else logging.WARNING)
+    set_wait(args.wait)
+    _configure_console(args)
+    previous = _catch_sigterm()
     try:
         return int(args.handler(args) or EXIT_OK)
-    except ToolkitError as exc:
-        print(f"ilc {args.command}: error: {exc}", file=sys.stderr)
-        return EXIT_ERROR
-    except KeyboardInterrupt:
-        print(f"ilc {args.command}: interrupted; finished artifacts are kept", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    except BaseException as exc:  # the one error boundary: each kind is reported in one line
+        if isinstance(exc, SystemExit):
+            raise
+        code, message = _describe(exc)
+        if args.debug:
+            traceback.print_exception(exc, file=sys.stderr)
+        print(f"ilc {args.command}: {message}", file=sys.stderr)
+        return code
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _describe(exc: BaseException) -> tuple[int, str]:
+    """(exit code, one-line message) for an exception that reached the boundary."""
+    if isinstance(exc, KeyboardInterrupt):
+        return EXIT_INTERRUPTED, "interrupted; rerun to resume (finished stages and artifacts are kept)"
+    if isinstance(exc, _Terminated):
+        return EXIT_TERMINATED, "terminated; rerun to resume (finished stages and artifacts are kept)"
+    if isinstance(exc, LockError):
+        return EXIT_RESOURCE, f"error: {exc}"
+    if isinstance(exc, ToolkitError):
+        return EXIT_ERROR, f"error: {exc}"
+    if isinstance(exc, UnicodeDecodeError):
+        where = _decoding_file(exc)
+        return EXIT_ERROR, (f"error: {where or 'an input file'} is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} "
+                            f"at offset {exc.start}); save it as UTF-8")
+    if isinstance(exc, MemoryError):
+        return EXIT_RESOURCE, "error: out of memory; reduce the problem size (orders, iterations, grid points)"
+    if isinstance(exc, OSError):
+        return _describe_os_error(exc)
+    return EXIT_BUG, f"internal error: {type(exc).__name__}: {exc} (a bug; please report it with the output of --debug)"
+
+
+def _describe_os_error(exc: OSError) -> tuple[int, str]:
+    paths = [p for p in (exc.filename, exc.filename2) if p not in (None, "")]
+    where = " -> ".join(f"'{p}'" for p in paths) if paths else "a file"
+    advice = _ADVICE.get(exc.errno, "check the path")
+    code = EXIT_RESOURCE if exc.errno in _RESOURCE_ERRNOS else EXIT_ERROR
+    return code, f"error: {where}: {exc.strerror or exc}; {advice}"
+
+
+def _decoding_file(exc: UnicodeDecodeError) -> str | None:
+    """The file being decoded, from the innermost frame that holds a path or a file object
+    (pathlib's read_text holds its Path as ``self``; readers keep theirs in locals)."""
+    tb, found = exc.__traceback__, None
+    while tb is not None:
+        for value in tb.tb_frame.f_locals.values():
+            if isinstance(value, PurePath) and value.suffix:
+                found = f"'{value}'"
+            elif hasattr(value, "read") and isinstance(getattr(value, "name", None), str):
+                found = f"'{value.name}'"
+        tb = tb.tb_next
+    return found
+
+
+def _configure_console(args) -> None:
+    console = logging.StreamHandler(sys.stderr)
+    # the handler's own level keeps INFO records meant for log files (ilc run) off the console,
+    # and the filter the tracebacks logged for the log file: the boundary prints one line
+    console.setLevel(logging.DEBUG if args.verbose else logging.WARNING)
+    console.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+    console.addFilter(lambda record: getattr(record, "console", True) or args.debug)
+    logging.getLogger().handlers[:] = [console]
+    logging.getLogger().setLevel(logging.DEBUG if args.verbose else logging.WARNING)
+
+
+def _catch_sigterm():
+    """Turn SIGTERM into an exception (so temporaries are removed); None off the main thread."""
+    def handler(signum, frame):
+        raise _Terminated()
+    try:
+        return signal.signal(signal.SIGTERM, handler)
+    except ValueError:   # not the main thread (e.g. a test runner's worker)
+        return None
+
+
+def _version() -> str:
+    try:
+        return metadata.version("ilc-toolkit")
+    except metadata.PackageNotFoundError:
+        return "unknown (not installed)"
 
 
 if __name__ == "__main__":

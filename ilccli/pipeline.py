@@ -8,7 +8,15 @@ the design stage and therefore of every stage after it, not of identification.
 
 An interrupted run (SIGINT, or a stage that raises) leaves the artifacts of finished stages and
 their stamps intact; artifacts are written atomically, so no partial file exists, and the next
-run resumes at the first stage without a valid stamp.
+run resumes at the first stage without a valid stamp. A stamp records the hash of each output
+and of its ``.npz`` (a flipped byte in either reruns the stage).
+
+One run at a time per case directory: :func:`run_pipeline` holds the directory's lock
+(:func:`ilcbase.locks.case_lock`, reentrant, so a caller may hold it around more than one
+call) and first removes the temporaries of dead writers in the case and stage directories.
+A failing stage's traceback goes to the log (the ``ilc.pipeline`` logger, marked
+``console=False`` so the command line's console handler drops it); the caller reports the
+error in one line.
 """
 
 from __future__ import annotations
@@ -24,8 +32,9 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from ilcbase.artifacts import atomic_write, jsonable, sha256_file
+from ilcbase.artifacts import artifact_files, atomic_write, jsonable, remove_stale_temporaries, sha256_file
 from ilcbase.errors import ConfigError
+from ilcbase.locks import case_lock
 from ilcbase.progress import status
 
 __all__ = ["Stage", "StageContext", "StageRun", "run_pipeline", "code_fingerprint"]
@@ -108,6 +117,20 @@ def run_pipeline(stages: list[Stage], out_dir: Path, *, fingerprint: str | None 
     out_dir = Path(out_dir)
     fingerprint = fingerprint if fingerprint is not None else code_fingerprint()
     announce = announce or status
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with case_lock(out_dir):
+        _remove_temporaries(out_dir)
+        return _run_all(stages, out_dir, fingerprint, announce)
+
+
+def _remove_temporaries(out_dir: Path) -> None:
+    """Temporaries of dead writers anywhere in the case directory (a few dozen files)."""
+    for root, _dirs, _files in os.walk(out_dir):
+        for removed in remove_stale_temporaries(root):
+            _log.info("removed %s, left by a writer that died", removed)
+
+
+def _run_all(stages, out_dir, fingerprint, announce) -> list[StageRun]:
     keys: dict[str, str] = {}
     outputs: dict[str, Mapping[str, Path]] = {}
     runs: list[StageRun] = []
@@ -141,22 +164,33 @@ def _run_stage(stage: Stage, directory: Path, key: str, upstream) -> StageRun:
     started = time.perf_counter()
     try:
         produced = {name: Path(p) for name, p in stage.action(context).items()}
+    except KeyboardInterrupt:
+        _log.info("%s: interrupted; earlier stages keep their artifacts", stage.name)
+        raise
     except BaseException:
-        _log.exception("%s: failed; earlier stages keep their artifacts", stage.name)
+        _log.error("%s: failed; earlier stages keep their artifacts", stage.name, exc_info=True,
+                   extra={"console": False})
         raise
     seconds = time.perf_counter() - started
     stamp = {
         "key": key,
         "seconds": seconds,
         # relative to the stage directory (".." for files a stage writes beside it, like the
-        # report), so a case directory can be moved or copied and stay valid
-        "outputs": {name: {"path": os.path.relpath(p, directory), "sha256": sha256_file(p)}
-                    for name, p in produced.items()},
+        # report), so a case directory can be moved or copied and stay valid; each output
+        # with its array file, whose bytes the JSON's hash alone does not cover on disk
+        "outputs": {name: _stamp_entry(p, directory) for name, p in produced.items()},
     }
     with atomic_write(directory / ".stamp.json") as handle:
         json.dump(stamp, handle, indent=1)
     _log.info("%s: done in %.2f s", stage.name, seconds)
     return StageRun(stage.name, "ran", seconds, key, produced)
+
+
+def _stamp_entry(path: Path, directory: Path) -> dict[str, Any]:
+    files = artifact_files(path)
+    entry: dict[str, Any] = {"path": os.path.relpath(path, directory), "sha256": sha256_file(path)}
+    entry["companions"] = [{"path": os.path.relpath(f, directory), "sha256": sha256_file(f)} for f in files[1:]]
+    return entry
 
 
 def _stage_key(stage: Stage, keys: Mapping[str, str], fingerprint: str) -> str:
@@ -179,9 +213,13 @@ def _valid_stamp(directory: Path, key: str) -> dict[str, Path] | None:
     if stamp.get("key") != key:
         return None
     files = {}
-    for name, entry in stamp.get("outputs", {}).items():
-        path = directory / entry["path"]
-        if not path.is_file() or sha256_file(path) != entry["sha256"]:
-            return None
-        files[name] = path
+    try:
+        for name, entry in stamp["outputs"].items():
+            for part in [entry, *entry["companions"]]:
+                path = directory / part["path"]
+                if not path.is_file() or sha256_file(path) != part["sha256"]:
+                    return None
+            files[name] = directory / entry["path"]
+    except (KeyError, TypeError, AttributeError):
+        return None   # a stamp of an earlier version or a damaged one: rerun
     return files

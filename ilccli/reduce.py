@@ -18,9 +18,9 @@ import control
 import numpy as np
 
 import ilcdata
-from ilcbase.artifacts import encode_system, read_system, write_artifact
+from ilcbase.artifacts import check_output, encode_system, read_system, write_artifact
 from ilcbase.errors import ConfigError
-from ilcbase.lti import freqresp
+from ilcbase.lti import as_lti, freqresp
 from ilcbase.progress import status
 from robust import balanced_reduction
 
@@ -48,8 +48,9 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    output = check_output(args.output, "-o")     # before any work: nothing is written on bad input
     path = _plant_path(args)
-    G = read_system(path, _PLANT_KINDS)
+    G = as_lti(read_system(path, _PLANT_KINDS), str(path))
     result = balanced_reduction(G, args.order, args.method)
     omega = np.logspace(np.log10(result.omega[0]), np.log10(result.omega[-1]), _BODE_POINTS)
     payload = {**result.to_dict(), "tf": encode_system(control.tf(result.system)),
@@ -57,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     del payload["omega"]   # the error grid is long: it goes to the sidecar with the Bode data
     arrays = {"omega": omega, "full": freqresp(G, omega), "reduced": freqresp(result.system, omega),
               "error_omega": result.omega}
-    written = write_artifact(args.output, "nominal", payload, arrays=arrays, inputs={"plant": path},
+    written = write_artifact(output, "nominal", payload, arrays=arrays, inputs={"plant": path},
                              config={"order": args.order, "method": args.method})
     _summary(result, written)
     return 0

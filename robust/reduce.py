@@ -37,6 +37,7 @@ from ._realization import covering_grid
 __all__ = ["ReductionResult", "balanced_reduction", "balred", "hankel_singular_values"]
 
 _METHODS = ("spa", "truncate")
+_ALIASES = {"matchdc": "spa"}   # MATLAB's balred option name for the DC-matching method
 _BOUNDARY_RTOL = 1e-9     # pole this close (relative) to the stability boundary counts as on it
 _MINIMAL_RTOL = 1e-14     # sigma_i / sigma_1 below this: state at rounding level, dropped
 _EQUAL_RTOL = 1e-8        # sigma_r and sigma_{r+1} this close: the split is not unique
@@ -132,12 +133,14 @@ def balanced_reduction(sys, order: int, method: str = "spa", *, omega=None) -> R
         Continuous or discrete, SISO or MIMO. Unstable poles are kept (stable/unstable split).
     order : int
         States of the reduced model, at least the number of unstable poles.
-    method : {"spa", "truncate"}
+    method : {"spa", "truncate", "matchdc"}
         Singular perturbation approximation (exact at DC) or balanced truncation (exact at
-        infinite frequency for continuous systems, not at DC).
+        infinite frequency for continuous systems, not at DC); "matchdc" (MATLAB's name) is
+        "spa".
     omega : array_like, optional
-        Grid (rad/s) on which the H-infinity error is measured; default: 2000 points
-        covering the poles and zeros of both models.
+        Grid (rad/s) on which the H-infinity error is measured: a non-empty 1-D array of
+        finite frequencies >= 0; default: 2000 points covering the poles and zeros of both
+        models.
 
     Returns
     -------
@@ -153,8 +156,10 @@ def balanced_reduction(sys, order: int, method: str = "spa", *, omega=None) -> R
         If the measured error exceeds the a-priori bound (numerical trouble).
     """
     full = _realize(sys)
+    method = _ALIASES.get(method, method) if isinstance(method, str) else method
     if method not in _METHODS:
-        raise ConfigError(f"'method': unknown {method!r}; expected one of {', '.join(_METHODS)}")
+        raise ConfigError(f"'method': unknown {method!r}; expected one of {', '.join(_METHODS)} (or 'matchdc')")
+    omega = None if omega is None else _check_omega(omega)
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 0 <= order <= full.nstates:
         raise ConfigError(f"'order' must be an integer from 0 to {full.nstates} (the full order), got {order!r}")
     stable, unstable = _split(full)
@@ -170,6 +175,19 @@ balred = balanced_reduction
 
 
 # ----- realization, checks, split ---------------------------------------------------------------
+
+def _check_omega(omega) -> np.ndarray:
+    try:
+        grid = np.asarray(omega, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"'omega': expected an array of frequencies in rad/s, got {omega!r}") from exc
+    if grid.ndim != 1 or grid.size == 0:
+        raise ConfigError(f"'omega': expected a non-empty 1-D array of frequencies, got shape {grid.shape}")
+    bad = np.flatnonzero(~np.isfinite(grid) | (grid < 0))
+    if bad.size:
+        raise ConfigError(f"'omega': entry {int(bad[0])} is {grid[bad[0]]}; expected finite frequencies >= 0 rad/s")
+    return grid
+
 
 def _realize(sys) -> control.StateSpace:
     ss = as_statespace(as_lti(sys, "sys"), "sys")
@@ -275,7 +293,7 @@ def _reduce_stable(stable: control.StateSpace, r: int, method: str):
 def _qualify(sys, full, reduced, order, method, hsv, n_unstable, omega) -> ReductionResult:
     r_stable = order - n_unstable
     bound = float(2.0 * hsv[r_stable:].sum())
-    omega = covering_grid(full, reduced, points=_GRID_POINTS) if omega is None else np.asarray(omega, float)
+    omega = covering_grid(full, reduced, points=_GRID_POINTS) if omega is None else omega
     diff = freqresp(sys, omega) - freqresp(reduced, omega)   # the input itself: TFs evaluated exactly
     sv = np.linalg.norm(diff, ord=2, axis=(1, 2))
     k = int(np.argmax(sv))
