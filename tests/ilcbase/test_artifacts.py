@@ -114,3 +114,87 @@ def test_read_system_errors_name_the_field(tmp_path):
     path = write_artifact(tmp_path / "q.json", "plant", {"system": {"form": "zpk"}})
     with pytest.raises(ModelError, match="field 'system'.*form 'tf' or 'ss'"):
         read_system(path)
+
+
+def test_an_edited_payload_is_refused(tmp_path):
+    # issue 12: B x 1.05 in a JSON payload was accepted without a word
+    path = write_artifact(tmp_path / "p.json", "plant", {"system": encode_system(control.tf([1.0], [1.0, 1.0]))})
+    document = json.loads(path.read_text())
+    assert set(document["integrity"]) == {"sha256"}
+    document["payload"]["system"]["num"][0][0][0] *= 1.05
+    path.write_text(json.dumps(document, indent=1))
+    with pytest.raises(ArtifactError, match=r"artifact '.*p\.json' was modified after it was written: its content"):
+        read_artifact(path)
+
+
+def test_a_flipped_byte_in_the_npz_is_refused(tmp_path):
+    path = write_artifact(tmp_path / "a.json", "trials", {}, arrays={"e": np.arange(1000.0)})
+    npz = tmp_path / "a.npz"
+    data = bytearray(npz.read_bytes())
+    data[len(data) // 2] ^= 0x01
+    npz.write_bytes(bytes(data))
+    with pytest.raises(ArtifactError, match=r"was modified after it was written: its array file .*a\.npz"):
+        read_artifact(path)
+
+
+def test_documents_without_integrity_field_are_read_as_before(tmp_path):
+    # hand-written models and the bundled reference models carry no hash
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps({"kind": "model", "schema": 1, "payload": {"x": 1}, "arrays": None}))
+    assert read_artifact(path).payload == {"x": 1}
+
+
+@pytest.mark.parametrize("name", ["../x.npz", "/etc/passwd", "sub/x.npz", "..", ""])
+def test_an_array_file_outside_the_artifacts_directory_is_refused(tmp_path, name):
+    path = tmp_path / "a.json"
+    path.write_text(json.dumps({"kind": "trials", "payload": {}, "arrays": {"file": name, "sha256": "0" * 64}}))
+    with pytest.raises(ArtifactError, match="is not a file name beside the artifact"):
+        read_artifact(path)
+
+
+def test_non_utf8_artifact_is_named(tmp_path):
+    path = tmp_path / "latin.json"
+    path.write_bytes('{"kind": "model", "payload": {"name": "Gr\u00fcn"}}'.encode("latin-1"))
+    with pytest.raises(ArtifactError, match=r"latin\.json': not UTF-8 text \(byte 0xfc"):
+        read_artifact(path)
+
+
+def test_stale_temporaries_of_dead_writers_are_removed_and_live_ones_kept(tmp_path):
+    import os
+    import time
+
+    from ilcbase.artifacts import remove_stale_temporaries
+
+    dead = tmp_path / ".plant.json.abcd1234.tmp"       # no process holds its lock
+    dead.write_bytes(b"x" * 1000)
+    young = tmp_path / ".plant.json.efgh5678.tmp"      # may be between mkstemp and flock
+    young.write_bytes(b"y")
+    other = tmp_path / ".notes.tmp"                    # not named like ours
+    other.write_bytes(b"z")
+    old = time.time() - 60
+    os.utime(dead, (old, old))
+    os.utime(other, (old, old))
+    with atomic_write(tmp_path / "live.json") as handle:   # its temporary is locked while written
+        live = next(tmp_path.glob(".live.json.*.tmp"))
+        os.utime(live, (old, old))
+        assert remove_stale_temporaries(tmp_path) == [dead]
+        handle.write("{}")
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([young.name, other.name, "live.json"])
+
+
+@pytest.mark.parametrize("output, message", [
+    ("", "expected a file name"),
+    (".", "is a directory"),
+    ("sub", "is a directory"),
+    ("file.txt/x.json", "'.*file.txt' is a file, not a directory"),
+])
+def test_check_output_refuses_unusable_names(tmp_path, monkeypatch, output, message):
+    from ilcbase.artifacts import check_output
+    from ilcbase.errors import ConfigError
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "file.txt").write_text("")
+    with pytest.raises(ConfigError, match=message):
+        check_output(output, "-o")
+    assert check_output("new/dir/x.json") == tmp_path.joinpath("new/dir/x.json").relative_to(tmp_path)

@@ -1,8 +1,11 @@
 import json
+import os
+import time
 
+import numpy as np
 import pytest
 
-from ilcbase.artifacts import write_artifact
+from ilcbase.artifacts import read_artifact, write_artifact
 from ilccli.pipeline import Stage, run_pipeline
 
 
@@ -92,3 +95,58 @@ def test_outputs_beside_the_stage_directory_are_cached_too(tmp_path):
     runs = run_pipeline(stages, tmp_path, fingerprint="x", announce=lambda s: None)
     assert calls == ["report"] and runs[0].status == "cached"
     assert runs[0].outputs["html"].resolve() == (tmp_path / "report.html").resolve()
+
+
+def _array_writer(calls):
+    def action(ctx):
+        calls.append(ctx.name)
+        path = ctx.directory / "out.json"
+        write_artifact(path, "test", {}, arrays={"x": np.arange(100.0)})
+        return {"out": path}
+    return action
+
+
+def test_a_flipped_byte_in_a_cached_npz_reruns_the_stage(tmp_path):
+    # issue 12: the stamp hashed only the JSON, so a damaged .npz passed as up to date
+    calls = []
+    stages = [Stage("a", _array_writer(calls))]
+    run_pipeline(stages, tmp_path, fingerprint="x", announce=lambda s: None)
+    npz = tmp_path / "a" / "out.npz"
+    data = bytearray(npz.read_bytes())
+    data[-10] ^= 0x01
+    npz.write_bytes(bytes(data))
+    runs = run_pipeline(stages, tmp_path, fingerprint="x", announce=lambda s: None)
+    assert calls == ["a", "a"] and runs[0].status == "ran"
+    assert read_artifact(tmp_path / "a" / "out.json").array("x")[-1] == 99.0
+
+
+def test_a_case_directory_in_use_is_refused_and_stale_temporaries_are_removed(tmp_path):
+    import subprocess
+    import sys
+
+    import ilcbase
+    from ilcbase.errors import LockError
+
+    stale = tmp_path / "a" / ".out.json.zz99zz99.tmp"     # left by a writer killed mid-write
+    stale.parent.mkdir()
+    stale.write_bytes(b"\0" * 1000)
+    old = time.time() - 60
+    os.utime(stale, (old, old))
+    # another process holds the case directory (it loads ilcbase.locks without the package's
+    # heavy __init__, to start fast)
+    holder = subprocess.Popen([sys.executable, "-c", (
+        "import sys, time, types; p = types.ModuleType('ilcbase'); p.__path__ = [sys.argv[2]]; "
+        "sys.modules['ilcbase'] = p; from ilcbase.locks import case_lock\n"
+        "with case_lock(sys.argv[1]):\n    print('locked', flush=True); time.sleep(60)"),
+        str(tmp_path), os.path.dirname(ilcbase.__file__)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        calls = []
+        with pytest.raises(LockError, match=f"in use by pid {holder.pid}"):
+            run_pipeline([Stage("a", _array_writer(calls))], tmp_path, fingerprint="x", announce=lambda s: None)
+        assert calls == [] and stale.exists()
+    finally:
+        holder.kill()
+        holder.wait()
+    run_pipeline([Stage("a", _array_writer(calls))], tmp_path, fingerprint="x", announce=lambda s: None)
+    assert calls == ["a"] and not stale.exists()
