@@ -94,7 +94,10 @@ def atomic_write(path: str | os.PathLike, mode: str = "w") -> Iterator[io.IOBase
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:   # name the file asked for, not its directory or our temporary
+        raise type(exc)(exc.errno, exc.strerror, str(path)) from exc
     try:
         if fcntl is not None:
             fcntl.flock(fd, fcntl.LOCK_EX)
@@ -104,9 +107,11 @@ def atomic_write(path: str | os.PathLike, mode: str = "w") -> Iterator[io.IOBase
             os.fsync(handle.fileno())
             os.chmod(tmp, 0o666 & ~_UMASK)
             os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and exc.filename is None:   # ENOSPC from write/fsync names no file
+            raise type(exc)(exc.errno, exc.strerror, str(path)) from exc
         raise
 
 
@@ -277,6 +282,8 @@ def write_artifact(
         Timestamp policy, see :func:`provenance`.
     """
     path = Path(path)
+    if path.is_dir() or (arrays and path.with_suffix(".npz").is_dir()):
+        raise ArtifactError(f"artifact '{path}': the path (or its .npz) is a directory; expected a file name")
     document: dict[str, Any] = {"kind": kind, "schema": SCHEMA_VERSION, "payload": jsonable(dict(payload))}
     document["arrays"] = None
     record = provenance(kind, inputs=inputs, config=config, created=created)

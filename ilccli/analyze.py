@@ -41,7 +41,7 @@ def register(subparsers) -> None:
                         "10/(s+10)), TF text or a model file")
     parser.add_argument("--omega", default=_DEFAULT_GRID, metavar="LOW:HIGH:N",
                         help=f"log-spaced frequency grid in rad/s (default {_DEFAULT_GRID})")
-    parser.add_argument("-o", "--output", type=Path, default=Path("out/analysis.json"),
+    parser.add_argument("-o", "--output", default="out/analysis.json",
                         help="analysis artifact to write (default out/analysis.json)")
     parser.set_defaults(handler=run)
 

@@ -70,7 +70,8 @@ _ADVICE = {
     errno.EISDIR: "it is a directory; give a file name",
     errno.ENOTDIR: "a part of the path is a file, not a directory",
     errno.ENOENT: "no such file or directory; check the path",
-    errno.EEXIST: "it exists and is in the way; remove it or choose another path",
+    errno.EEXIST: "it exists and is not what is needed there (e.g. a file where a directory is expected); "
+                  "choose another path",
     errno.ENAMETOOLONG: "the name is too long; choose a shorter path",
     errno.ENOMEM: "out of memory; reduce the problem size",
 }

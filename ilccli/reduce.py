@@ -19,8 +19,8 @@ import numpy as np
 
 import ilcdata
 from ilcbase.artifacts import check_output, encode_system, read_system, write_artifact
-from ilcbase.errors import ConfigError
-from ilcbase.lti import as_lti, freqresp
+from ilcbase.errors import ConfigError, ModelError
+from ilcbase.lti import as_statespace, freqresp
 from ilcbase.progress import status
 from robust import balanced_reduction
 
@@ -42,7 +42,7 @@ def register(subparsers) -> None:
     parser.add_argument("--order", type=int, default=3, help="order of the nominal model (default 3, as the thesis)")
     parser.add_argument("--method", choices=("spa", "truncate"), default="spa",
                         help="spa: singular perturbation, exact DC gain (default); truncate: balanced truncation")
-    parser.add_argument("-o", "--output", type=Path, default=Path("out/nominal.json"),
+    parser.add_argument("-o", "--output", default="out/nominal.json",
                         help="nominal artifact to write (default out/nominal.json)")
     parser.set_defaults(handler=run)
 
@@ -50,8 +50,12 @@ def register(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     output = check_output(args.output, "-o")     # before any work: nothing is written on bad input
     path = _plant_path(args)
-    G = as_lti(read_system(path, _PLANT_KINDS), str(path))
-    result = balanced_reduction(G, args.order, args.method)
+    G = read_system(path, _PLANT_KINDS)
+    as_statespace(G, str(path))        # finite and proper, with the file named
+    try:
+        result = balanced_reduction(G, args.order, args.method)
+    except ModelError as exc:          # the model's own trouble (e.g. an integrator): name the file
+        raise ModelError(f"plant '{path}': {exc}") from None
     omega = np.logspace(np.log10(result.omega[0]), np.log10(result.omega[-1]), _BODE_POINTS)
     payload = {**result.to_dict(), "tf": encode_system(control.tf(result.system)),
                "poles": np.sort_complex(result.system.poles()), "source": str(path)}

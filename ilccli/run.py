@@ -19,6 +19,7 @@ from typing import Any
 import ilcdata
 from ilcbase.artifacts import write_artifact
 from ilcbase.errors import ConfigError
+from ilcbase.locks import case_lock
 from reports.layout import ADAPTIVE_VARIANTS, TRIAL_VARIANTS
 
 from .configuration import load_config
@@ -41,7 +42,8 @@ def run(args) -> int:
     config = load_config(args.config)
     case_dir = args.out or Path("out") / config["case"]["name"]
     case_dir.mkdir(parents=True, exist_ok=True)
-    with _log_file(case_dir / "log.txt") as log:
+    # one run per case directory, from before the first file is written (issue 12)
+    with case_lock(case_dir), _log_file(case_dir / "log.txt") as log:
         logging.getLogger("ilc").info("ilc run %s -> %s", args.config or "(defaults)", case_dir)
         write_artifact(case_dir / "config.json", "config", config, config=config)
         stages = build_stages(config, log)
