@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import functools
 import hashlib
 import io
 import json
@@ -185,6 +186,12 @@ def sha256_file(path: str | os.PathLike) -> str:
 
 def package_versions() -> dict[str, str]:
     """Versions of Python and of the packages that determine a result."""
+    return dict(_package_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _package_versions() -> dict[str, str]:
+    # the metadata look-ups cost ~50 ms, and versions do not change within a process
     versions = {"python": platform.python_version()}
     for name in _VERSIONED:
         try:
@@ -291,9 +298,12 @@ def write_artifact(
         remove_stale_temporaries(path.parent)
         if arrays:
             npz_path = path.with_suffix(".npz")
+            buffer = io.BytesIO()   # hashed as written, not read back: the hash is of our bytes
+            np.savez_compressed(buffer, **{k: np.asarray(v) for k, v in arrays.items()})
             with atomic_write(npz_path, "wb") as handle:
-                np.savez_compressed(handle, **{k: np.asarray(v) for k, v in arrays.items()})
-            document["arrays"] = {"file": npz_path.name, "sha256": sha256_file(npz_path), "names": sorted(arrays)}
+                handle.write(buffer.getbuffer())
+            digest = hashlib.sha256(buffer.getbuffer()).hexdigest()
+            document["arrays"] = {"file": npz_path.name, "sha256": digest, "names": sorted(arrays)}
         document["provenance"] = record
         # the digest of the document as it will be read back (tuples as lists, NaN as NaN)
         document["integrity"] = {"sha256": document_digest(json.loads(json.dumps(document)))}

@@ -31,7 +31,7 @@ from .progress import status
 __all__ = ["case_lock", "artifact_lock", "set_wait", "lock_wait", "CASE_LOCK_NAME"]
 
 CASE_LOCK_NAME = ".ilc-run.lock"
-_POLL = 0.1                  # seconds between tries while waiting
+_POLL = 0.02                 # seconds between tries while waiting (a lock file open + flock)
 _ARTIFACT_WAIT = 60.0        # an artifact lock is held only while two files are written
 _state = {"wait": 0.0}
 _held: dict[str, int] = {}   # lock files this process holds, with a reentrancy count
