@@ -48,3 +48,15 @@ def test_is_stable_continuous_and_discrete():
     assert not is_stable(control.tf([1], [1, 0.0]))
     assert is_stable(control.tf([1], [1, -0.5], 0.004))
     assert not is_stable(control.tf([1], [1, -1.0], 0.004))
+
+
+def test_non_finite_coefficients_are_named():
+    with pytest.raises(ModelError, match=r"'T': num\[0\]\[0\] has non-finite value nan at index 1"):
+        as_lti(control.tf([1.0, np.nan], [1.0, 2.0]), "T")
+    with pytest.raises(ModelError, match=r"'G': B has non-finite value inf at index 0"):
+        as_statespace(control.ss([[-1.0]], [[np.inf]], [[1.0]], [[0.0]]), "G")
+
+
+def test_improper_system_is_named_as_improper_not_as_a_realization_failure():
+    with pytest.raises(ModelError, match=r"'T' is improper: entry \(0, 0\) has numerator degree 2 > denominator degree 1"):
+        as_statespace(control.tf([1.0, 0.0, 1.0], [1.0, 3.0]), "T")

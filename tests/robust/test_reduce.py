@@ -132,3 +132,23 @@ def test_alias_and_round_trip():
     np.testing.assert_array_equal(back.system.A, r.system.A)
     np.testing.assert_array_equal(back.hsv, r.hsv)
     assert (back.bound, back.error, back.note, back.method) == (r.bound, r.error, r.note, r.method)
+
+
+def test_matchdc_is_matlab_name_of_spa():
+    G = ilcdata.load_model("thesis-g2")
+    a, b = balred(G, 3, "matchdc"), balred(G, 3, "spa")
+    assert a.method == "spa"
+    np.testing.assert_array_equal(a.system.A, b.system.A)
+    np.testing.assert_array_equal(a.system.D, b.system.D)
+
+
+@pytest.mark.parametrize("omega, message", [
+    ([], "non-empty 1-D array"),
+    ([1.0, np.nan], "entry 1 is nan"),
+    ([0.1, np.inf], "entry 1 is inf"),
+    ([-1.0, 1.0], "entry 0 is -1.0"),
+    (np.ones((3, 2)), r"shape \(3, 2\)"),
+])
+def test_a_bad_error_grid_is_refused(omega, message):
+    with pytest.raises(ConfigError, match=f"'omega': .*{message}"):
+        balred(ilcdata.load_model("thesis-g2"), 3, omega=omega)
