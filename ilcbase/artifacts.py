@@ -8,10 +8,11 @@ An artifact is one JSON document, plus an optional ``.npz`` file beside it for l
      "provenance": {"stage": ..., "created": ..., "inputs": {...},
                     "config": {...}, "versions": {...}}}
 
-Writes are atomic (temporary file in the same directory, then ``os.replace``), and the
-``.npz`` is written before the JSON that records its hash, so a JSON file on disk always
-describes complete data. Both are written under the artifact's lock (:mod:`ilcbase.locks`),
-so concurrent writers of one artifact leave a matching pair. By convention a stage stores
+Writes are atomic: the ``.npz`` and the JSON are both written to temporary files in the
+same directory first (a full disk fails there, before anything is replaced), then renamed
+onto their names, the ``.npz`` first, so a JSON file on disk always describes complete data.
+This happens under the artifact's lock (:mod:`ilcbase.locks`), so concurrent writers of one
+artifact leave a matching pair (the last writer's). By convention a stage stores
 its main system under ``payload["system"]`` (see :func:`read_system`).
 
 Integrity: the JSON's last field, ``"integrity": {"sha256": ...}``, is the SHA-256 of the
@@ -294,23 +295,58 @@ def write_artifact(
     document: dict[str, Any] = {"kind": kind, "schema": SCHEMA_VERSION, "payload": jsonable(dict(payload))}
     document["arrays"] = None
     record = provenance(kind, inputs=inputs, config=config, created=created)
+    files: list[tuple[Path, bytes]] = []
+    if arrays:
+        npz_path = path.with_suffix(".npz")
+        buffer = io.BytesIO()   # hashed as written, not read back: the hash is of our bytes
+        np.savez_compressed(buffer, **{k: np.asarray(v) for k, v in arrays.items()})
+        files.append((npz_path, buffer.getvalue()))
+        document["arrays"] = {"file": npz_path.name, "sha256": hashlib.sha256(files[0][1]).hexdigest(),
+                              "names": sorted(arrays)}
+    document["provenance"] = record
+    # the digest of the document as it will be read back (tuples as lists, NaN as NaN)
+    document["integrity"] = {"sha256": document_digest(json.loads(json.dumps(document)))}
+    files.append((path, (json.dumps(document, indent=1, sort_keys=False) + "\n").encode("utf-8")))
     with artifact_lock(path):
         remove_stale_temporaries(path.parent)
-        if arrays:
-            npz_path = path.with_suffix(".npz")
-            buffer = io.BytesIO()   # hashed as written, not read back: the hash is of our bytes
-            np.savez_compressed(buffer, **{k: np.asarray(v) for k, v in arrays.items()})
-            with atomic_write(npz_path, "wb") as handle:
-                handle.write(buffer.getbuffer())
-            digest = hashlib.sha256(buffer.getbuffer()).hexdigest()
-            document["arrays"] = {"file": npz_path.name, "sha256": digest, "names": sorted(arrays)}
-        document["provenance"] = record
-        # the digest of the document as it will be read back (tuples as lists, NaN as NaN)
-        document["integrity"] = {"sha256": document_digest(json.loads(json.dumps(document)))}
-        text = json.dumps(document, indent=1, sort_keys=False) + "\n"
-        with atomic_write(path, "w") as handle:
-            handle.write(text)
+        _replace_together(files)
     return path
+
+
+def _replace_together(files: list[tuple[Path, bytes]]) -> None:
+    """Write every file to a temporary first (a full disk fails here, before anything is
+    replaced), then rename them in order (the .npz before the JSON that records its hash)."""
+    written: list[tuple[int, str, Path]] = []
+    try:
+        for path, data in files:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            try:
+                fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+            except OSError as exc:
+                raise type(exc)(exc.errno, exc.strerror, str(path)) from exc
+            written.append((fd, tmp, path))
+            if fcntl is not None:
+                fcntl.flock(fd, fcntl.LOCK_EX)
+            try:
+                with open(fd, "wb", closefd=False) as handle:
+                    handle.write(data)
+                    handle.flush()
+                    os.fsync(fd)
+            except OSError as exc:
+                if exc.filename is None:   # ENOSPC from write/fsync names no file
+                    raise type(exc)(exc.errno, exc.strerror, str(path)) from exc
+                raise
+            os.chmod(tmp, 0o666 & ~_UMASK)
+        for _fd, tmp, path in written:
+            os.replace(tmp, path)
+    except BaseException:
+        for _fd, tmp, _path in written:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+        raise
+    finally:
+        for fd, _tmp, _path in written:
+            os.close(fd)
 
 
 def document_digest(document: Mapping[str, Any]) -> str:

@@ -178,6 +178,8 @@ CASES = [
          fault=("mkstemp", errno.EACCES, "")),
     Case("reduce-disk-full", ["reduce", "model.json", "-o", "n.json"], 4, "No space left on device; the disk is full",
          "n.npz", fault=("fsync", errno.ENOSPC, "")),
+    Case("reduce-disk-full-at-the-json-keeps-the-old-pair", ["reduce", "model.json", "-o", "nominal.json"], 4,
+         "the disk is full", "nominal.json", fault=("fsync-second", errno.ENOSPC, "")),
     Case("reduce-quota", ["reduce", "model.json", "-o", "n.json"], 4, "quota", "n.npz", fault=("fsync", errno.EDQUOT, "")),
     # --- ilc analyze -----------------------------------------------------------------------
     Case("analyze-missing-plant", [*ANALYZE[:2], "nope.json", *ANALYZE[3:]], 2, "not found", "nope.json"),
@@ -244,9 +246,15 @@ def _inject(monkeypatch, fault):
         def mkstemp(*args, dir=None, **kwargs):
             raise OSError(code, os.strerror(code), str(dir))
         monkeypatch.setattr(tempfile, "mkstemp", mkstemp)
-    elif where == "fsync":
+    elif where in ("fsync", "fsync-second"):
+        calls = []
+        real = os.fsync
+
         def fsync(fd):     # a write that fails for lack of space: no file name, as the OS gives it
-            raise OSError(code, os.strerror(code))
+            calls.append(fd)
+            if where == "fsync" or len(calls) == 2:
+                raise OSError(code, os.strerror(code))
+            real(fd)
         monkeypatch.setattr(os, "fsync", fsync)
 
 
