@@ -8,14 +8,18 @@ A gamma counts as achieved only when the closed loop ``F_l(P, K)`` rebuilt from 
 AB13DD) within its gamma (to a tenth of the bisection tolerance), else the next higher
 achieved gamma is taken.
 
-A gamma counts as infeasible only when the toolkit proves it: the D11 (Parrott) bound, or
-the existence and positivity of the two Riccati solutions X, Y and the coupling condition
-rho(X Y) < gamma^2 (Zhou, Doyle & Glover thm. 17.1), checked here from the Hamiltonians'
-stable invariant subspaces. SB10AD's failure is not taken as proof: its own D11 floor is
-read from a workspace slot that the second DGESVD call overwrites for some plant sizes
+Feasibility is decided by the toolkit, not by SLICOT: before any SB10AD call, the
+conditions of Zhou, Doyle & Glover thm. 17.1 are checked here (the D11 (Parrott) bound;
+existence and positivity of the Riccati solutions X and Y from the Hamiltonians' stable
+invariant subspaces; rho(X Y) < gamma^2). A gamma that fails them is proved infeasible
+(``gamma_lower`` is the largest such); one that passes is achieved only when a controller
+is built and its loop checked. Neither SLICOT outcome is trusted alone: SB10AD reads its D11
+floor from a workspace slot that the second DGESVD call overwrites for some plant sizes
 (e.g. nw = 3, nz = 2, ncon = 1, nmeas = 2: the slot holds DGESVD's optimal workspace size,
-67), so it refuses achievable gammas with info = 6. There, SB10FD (the same SB10PD/QD/RD
-formulas without that floor) builds the controller.
+67), so it refuses achievable gammas with info = 6 (there SB10FD, the same SB10PD/QD/RD
+formulas without that floor, builds the controller); and SB10RD checks only that
+I - X Y / gamma^2 is invertible, so its central controller can stabilize the loop at a gamma
+it does not achieve, which misled the bisection on random plants (issue 12).
 
 References: Glover & Doyle (1988), "State-space formulae for all stabilizing controllers
 that satisfy an H-infinity norm bound"; Zhou, Doyle & Glover, *Robust and Optimal Control*
@@ -43,8 +47,9 @@ from .lft import lft_lower
 __all__ = ["HinfResult", "hinf_synthesis", "hinfsyn", "check_hinf_assumptions", "hinf_norm",
            "riccati_infeasibility"]
 
-# SB10AD info codes: 6, 7, 8, 12 mean "gamma too small"; 9 and 11 are singular loop-shift
-# matrices, which also happen only for gamma close to or below the optimum.
+# SB10AD/SB10FD info codes for "no controller built at this gamma" (6, 7, 8, 12: not
+# admissible or a Riccati equation failed; 9, 11: singular loop-shift matrices). None of them
+# is taken as proof of infeasibility (see the module docstring).
 _INFEASIBLE_INFO = frozenset({6, 7, 8, 9, 11, 12})
 _SQRT_EPS = math.sqrt(np.finfo(float).eps)
 # Near the optimum SB10AD's central controller may exceed its gamma by a few 1e-6 relative
@@ -448,9 +453,7 @@ class _Search:
     def attempt(self, gamma):
         """(gamma, K, closed loop, margin, rcond) when the Riccati conditions are not refuted
         and a controller with a stable loop is built, else None; ``proved`` rises to each
-        gamma the conditions refute. SLICOT's central controller can stabilize the loop at a
-        gamma it does not achieve (SB10RD checks only that I - X Y / gamma^2 is invertible),
-        so the conditions decide, not the controller."""
+        gamma the conditions refute."""
         self.evaluations += 1
         if _refutation(self.parts, self.floor, gamma):
             self.proved = max(self.proved, gamma)
