@@ -307,6 +307,7 @@ def write_artifact(
     # the digest of the document as it will be read back (tuples as lists, NaN as NaN)
     document["integrity"] = {"sha256": document_digest(json.loads(json.dumps(document)))}
     files.append((path, (json.dumps(document, indent=1, sort_keys=False) + "\n").encode("utf-8")))
+    path.parent.mkdir(parents=True, exist_ok=True)
     with artifact_lock(path):
         remove_stale_temporaries(path.parent)
         _replace_together(files)
@@ -319,7 +320,6 @@ def _replace_together(files: list[tuple[Path, bytes]]) -> None:
     written: list[tuple[int, str, Path]] = []
     try:
         for path, data in files:
-            path.parent.mkdir(parents=True, exist_ok=True)
             try:
                 fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
             except OSError as exc:

@@ -198,3 +198,8 @@ def test_check_output_refuses_unusable_names(tmp_path, monkeypatch, output, mess
     with pytest.raises(ConfigError, match=message):
         check_output(output, "-o")
     assert check_output("new/dir/x.json") == tmp_path.joinpath("new/dir/x.json").relative_to(tmp_path)
+
+
+def test_write_artifact_creates_missing_directories(tmp_path):
+    path = write_artifact(tmp_path / "new" / "dir" / "a.json", "trials", {}, arrays={"e": np.ones(3)})
+    assert read_artifact(path).array("e").sum() == 3.0
