@@ -409,16 +409,18 @@ def _riccati(A, B, C1, D1, nw, gamma):
     # R^-1 is large (gamma near the D11 bound); the axis test is relative to each eigenvalue.
     Hb, T = scipy.linalg.matrix_balance(H, permute=False, separate=True)
     scale = T[0]
-    lam = np.linalg.eigvals(Hb)
+    try:
+        Tq, Z, stable = scipy.linalg.schur(Hb, output="real", sort="lhp")
+        lam = np.linalg.eigvals(Tq)     # quasi-triangular: cheap
+    except np.linalg.LinAlgError:       # reordering moved eigenvalues across the axis
+        Z, stable, lam = None, 0, np.linalg.eigvals(Hb)
     floor = 100.0 * np.finfo(float).eps * np.linalg.norm(Hb, 1)
     on_axis = lam[np.abs(lam.real) <= _AXIS_RTOL * np.abs(lam) + floor]
     if on_axis.size:
         return None, (f"its Hamiltonian has eigenvalues on the imaginary axis (e.g. {on_axis[0]:.4g}), "
                       "so no stabilizing solution exists")
-    try:
-        _, Z, stable = scipy.linalg.schur(Hb, output="real", sort="lhp")
-    except np.linalg.LinAlgError:
-        return np.zeros((n, n)), None   # reordering moved eigenvalues across the axis: undecided
+    if Z is None:
+        return np.zeros((n, n)), None   # eigenvalues too close to the axis to order: undecided
     if stable != n:
         return None, f"its Hamiltonian has {stable} stable eigenvalues, not {n}"
     Z = Z[:, :n] * scale[:, None]
