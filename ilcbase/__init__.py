@@ -1,4 +1,4 @@
-"""Foundation shared by every stage: errors, artifacts, system checks, progress."""
+"""Foundation shared by every stage: errors, artifacts, locks, system checks, progress."""
 
 from .errors import (
     ToolkitError,
@@ -8,10 +8,13 @@ from .errors import (
     AssumptionError,
     DesignError,
     ArtifactError,
+    LockError,
 )
 from .artifacts import (
     Artifact,
     atomic_write,
+    check_output,
+    remove_stale_temporaries,
     sha256_file,
     write_artifact,
     read_artifact,
@@ -21,6 +24,7 @@ from .artifacts import (
     encode_array,
     decode_array,
 )
+from .locks import artifact_lock, case_lock
 from .lti import as_lti, as_statespace, check_siso, freqresp, is_stable, poles, sample_time
 from .progress import progress, status, set_quiet, get_logger
 
@@ -32,8 +36,11 @@ __all__ = [
     "AssumptionError",
     "DesignError",
     "ArtifactError",
+    "LockError",
     "Artifact",
     "atomic_write",
+    "check_output",
+    "remove_stale_temporaries",
     "sha256_file",
     "write_artifact",
     "read_artifact",
@@ -42,6 +49,8 @@ __all__ = [
     "decode_system",
     "encode_array",
     "decode_array",
+    "case_lock",
+    "artifact_lock",
     "as_lti",
     "as_statespace",
     "check_siso",
