@@ -11,8 +11,12 @@ volts per degree, mean something. For a single joint with the other fixed it red
 motor model (2.9) with the link's inertia as load.
 
 Integration: classical Runge-Kutta (RK4) with fixed substeps inside each held control
-period, written in plain Python floats with a closed-form 2 x 2 inverse, which for a 4-state
-model is several times faster per step than small numpy arrays.
+period, with a closed-form 2 x 2 inverse. Two implementations of the same arithmetic: plain
+Python floats here (:meth:`ActuatedArm.stepper`, the reference; several times faster per step
+than small numpy arrays), and the compiled kernel :func:`ilc._kernels.arm_step` for loops
+that run millions of steps. Both read the arm from one flat vector,
+:meth:`ActuatedArm.parameter_vector` (layout :data:`PARAMETER_LAYOUT`), so that parameter
+sets are data, not code: a compiled kernel serves every arm without recompiling.
 """
 
 from __future__ import annotations
@@ -27,7 +31,13 @@ from ilcbase.errors import ConfigError
 from .dynamics import ArmParameters, _lumped, coriolis_matrix, gravity_vector, inertia_matrix
 from .motor import MotorParameters
 
-__all__ = ["ActuatedArm"]
+__all__ = ["ActuatedArm", "PARAMETER_LAYOUT"]
+
+# Entries of ActuatedArm.parameter_vector(), in order (SI units): M(q) + J_r = [[p1 + 2 p2 cos q2
+# + j1, p3 + p2 cos q2], [., p3 + j2]] with p1..p3 of dynamics._lumped and J_r = diag(j1, j2);
+# k = K_u (N m/V), b = B_m + B_l (N m s/rad); gravity torques g1 cos q1 + g2 cos(q1 + q2) and
+# g2 cos(q1 + q2).
+PARAMETER_LAYOUT = ("p1", "p2", "p3", "j1", "j2", "k1", "k2", "b1", "b2", "g1", "g2")
 
 
 @dataclass(frozen=True)
@@ -83,22 +93,23 @@ class ActuatedArm:
         """d/dt (q1, q2, q1', q2') for ``scipy.integrate.solve_ivp`` (SI units)."""
         return np.concatenate([state[2:], self.acceleration(state[:2], state[2:], volts)])
 
+    def parameter_vector(self) -> np.ndarray:
+        """The arm as the flat float64 vector the integration kernels read (:data:`PARAMETER_LAYOUT`)."""
+        a = self.arm
+        gravity = (a.gravity * (a.m1 * a.lc1 + a.m2 * a.a1), a.gravity * a.m2 * a.lc2)
+        return np.array([*_lumped(a), *self.reflected_inertia, *self.gains, *self.damping, *gravity], dtype=float)
+
     def stepper(self, period: float, substeps: int):
         """A function (q1, q2, w1, w2, V1, V2) -> (q1, q2, w1, w2) advancing one held control
         period with ``substeps`` RK4 steps (SI units, plain floats)."""
         if not (isinstance(substeps, int) and substeps >= 1) or not period > 0:
             raise ConfigError(f"integration: period {period!r} s and substeps {substeps!r} must be positive")
-        return _rk4_stepper(self, period / substeps, substeps)
+        return _rk4_stepper(self.parameter_vector(), period / substeps, substeps)
 
 
-def _rk4_stepper(model: ActuatedArm, h: float, substeps: int):
+def _rk4_stepper(parameters: np.ndarray, h: float, substeps: int):
     # Python floats throughout: numpy scalars would make every operation several times slower.
-    p1, p2, p3 = (float(v) for v in _lumped(model.arm))
-    j1, j2 = (float(v) for v in model.reflected_inertia)
-    k1, k2 = (float(v) for v in model.gains)
-    b1, b2 = (float(v) for v in model.damping)
-    a = model.arm
-    g1, g2 = float(a.gravity * (a.m1 * a.lc1 + a.m2 * a.a1)), float(a.gravity * a.m2 * a.lc2)
+    p1, p2, p3, j1, j2, k1, k2, b1, b2, g1, g2 = parameters.tolist()
     cos, sin = math.cos, math.sin
     half, sixth = 0.5 * h, h / 6.0
 

@@ -15,6 +15,10 @@ first-order low-pass filters (6 and 4 rad/s), sat(x / x_hat) instead of sgn(x) (
 written continuously: the printed sat jumps at x_hat unless x_hat = 1), encoder
 quantization and measurement noise.
 
+Each trial runs in a compiled kernel (:func:`ilc._kernels.adaptive_trial`, every option
+included); the Python loop :func:`_trial` is the reference it is tested against
+(``kernel="python"``), and the only loop that can drive scipy's ``solve_ivp``.
+
 The composite energy (6.4), W_k = V_k(T) + 1/2 int_0^T theta~_k^T Gamma^-1 theta~_k dt with
 V_k = 1/2 e'^T M e' + 1/2 e^T K_P e and theta~ = theta - theta_k, is evaluated with the bound
 theta = (alpha, delta) of (6.5)-(6.6) computed from the arm's own M, C, G and damping.
@@ -40,10 +44,11 @@ from .norms import rms, sup
 from .trajectory import JointReference, circle, joint_reference
 
 __all__ = ["AdaptiveGains", "AdaptiveILCResult", "adaptive_ilc", "parameter_bound", "composite_energy", "model_from_dict",
-           "VELOCITIES", "INTEGRATORS"]
+           "VELOCITIES", "INTEGRATORS", "KERNELS"]
 
 VELOCITIES = ("exact", "filtered")
 INTEGRATORS = ("rk4", "solve_ivp")
+KERNELS = ("auto", "compiled", "python")
 _R2D = 180.0 / math.pi
 
 
@@ -152,7 +157,7 @@ def adaptive_ilc(iterations: int = 30, *, model: ActuatedArm | None = None, gain
                  velocity: str = "exact", cutoffs=(6.0, 4.0), sat: float | None = None,
                  noise: float = 0.0, quantization: float | None = None, seed: int = 0, elbow: str = "up",
                  voltage_limit: float | None = None, hf_cutoff: float = 10.0,
-                 integrator: str = "rk4") -> AdaptiveILCResult:
+                 integrator: str = "rk4", kernel: str = "auto") -> AdaptiveILCResult:
     """Run K trials of the adaptive ILC (6.2)-(6.3) on the actuator-level arm.
 
     Parameters
@@ -185,10 +190,16 @@ def adaptive_ilc(iterations: int = 30, *, model: ActuatedArm | None = None, gain
         Frequency above which command content counts as high-frequency torque energy, rad/s.
     integrator : {"rk4", "solve_ivp"}
         The fast fixed-step kernel, or scipy's adaptive RK45 per control period (reference).
+    kernel : {"auto", "compiled", "python"}
+        Where the trial loop runs: compiled (numba), or the Python reference loop (same
+        results to rounding, ~100x slower). "auto": compiled for "rk4", Python for
+        "solve_ivp" (scipy cannot be called from compiled code). The one used is recorded in
+        ``config["kernel"]``.
     """
     K, dt = check_iterations(iterations), check_dt(dt)
     check_choice(velocity, "velocity", VELOCITIES)
     check_choice(integrator, "integrator", INTEGRATORS)
+    kernel = _check_kernel(kernel, integrator)
     if not (isinstance(substeps, int) and substeps >= 4):
         raise ConfigError(f"'substeps' = {substeps!r}: expected a whole number >= 4 (4x finer than the control)")
     for name, value in (("sat", sat), ("quantization", quantization), ("voltage_limit", voltage_limit)):
@@ -202,12 +213,27 @@ def adaptive_ilc(iterations: int = 30, *, model: ActuatedArm | None = None, gain
     model = model or ActuatedArm()
     gains = gains or AdaptiveGains()
     reference = reference or joint_reference(circle(dt=dt), model.arm.a1, model.arm.a2, elbow=elbow)
-    step = model.stepper(dt, substeps) if integrator == "rk4" else _solve_ivp_stepper(model, dt)
     config = {"velocity": velocity, "cutoffs": list(cutoffs), "sat": sat, "noise": noise, "quantization": quantization,
               "seed": seed, "elbow": elbow, "substeps": substeps, "voltage_limit": voltage_limit,
-              "hf_cutoff": hf_cutoff, "integrator": integrator}
-    runs = _run(step, reference, gains, dt, K, config)
+              "hf_cutoff": hf_cutoff, "integrator": integrator, "kernel": kernel}
+    if kernel == "compiled":
+        trial = _compiled_trial(model, reference, gains, dt, config)
+    else:
+        step = model.stepper(dt, substeps) if integrator == "rk4" else _solve_ivp_stepper(model, dt)
+        trial = _python_trial(step, reference, gains, dt, config)
+    runs = _run(trial, reference, K, config)
     return _result(model, gains, reference, dt, config, runs)
+
+
+def _check_kernel(kernel: str, integrator: str) -> str:
+    """The kernel to use: "compiled" or "python"."""
+    check_choice(kernel, "kernel", KERNELS)
+    if integrator == "solve_ivp":
+        if kernel == "compiled":
+            raise ConfigError("'kernel' = 'compiled' with 'integrator' = 'solve_ivp': scipy's integrator runs only "
+                              "in the Python loop; use kernel='python' (or 'auto')")
+        return "python"
+    return "python" if kernel == "python" else "compiled"
 
 
 def parameter_bound(model: ActuatedArm, reference: JointReference) -> np.ndarray:
@@ -247,18 +273,51 @@ def _common_gain(model: ActuatedArm) -> float:
     return float(np.sqrt(np.prod(model.gains)))
 
 
-def _run(step, ref: JointReference, gains: AdaptiveGains, dt: float, K: int, config: dict):
+def _run(trial, ref: JointReference, K: int, config: dict):
+    """K trials of ``trial(theta, noise) -> (q, e_dot_true, tau)``, which updates theta in place."""
     n = ref.t.size
     rng = np.random.default_rng(config["seed"])
     theta = np.zeros((n, 2))
     out = {name: np.empty((K, n, 2)) for name in ("joints", "errors", "rates", "torques", "theta")}
     for k in progress(range(K), desc="adaptive ILC", unit="trial"):
         noise = rng.normal(0.0, config["noise"], (n, 2)) if config["noise"] > 0 else None
-        q, e_dot_true, tau = _trial(step, ref, gains, dt, theta, config, noise)
+        q, e_dot_true, tau = trial(theta, noise)
         out["joints"][k], out["rates"][k], out["torques"][k] = q, e_dot_true, tau
         out["errors"][k] = ref.q - q
         out["theta"][k] = theta
     return out
+
+
+def _compiled_trial(model: ActuatedArm, ref: JointReference, gains: AdaptiveGains, dt: float, config: dict):
+    """The trial of :func:`ilc._kernels.adaptive_trial`, its arguments laid out once per run."""
+    from . import _kernels   # numba loads (~0.5 s) only when a compiled run is asked for
+
+    def as_c(a):   # one memory layout and dtype: a single compiled specialization serves all runs
+        return np.ascontiguousarray(a, dtype=float)
+
+    qd, wd = as_c(ref.q), as_c(ref.qd)
+    kp, kd, G = as_c(gains.kp), as_c(gains.kd), as_c(gains.gamma)
+    a1, a2 = (math.exp(-c * dt) for c in config["cutoffs"])
+    options = (config["velocity"] == "filtered", a1, a2, config["sat"] or 0.0, config["quantization"] or 0.0,
+               config["voltage_limit"] or math.inf)
+    arm = (model.parameter_vector(), dt / config["substeps"], config["substeps"])
+    zeros = np.zeros_like(qd)
+
+    def trial(theta, noise):
+        out = tuple(np.empty_like(qd) for _ in range(3))
+        _kernels.adaptive_trial(qd, wd, theta, zeros if noise is None else as_c(noise), kp, kd, G, dt, *options,
+                                *arm, *out)
+        return out
+
+    return trial
+
+
+def _python_trial(step, ref, gains, dt, config):
+    """The reference loop :func:`_trial` as ``trial(theta, noise)``."""
+    def trial(theta, noise):
+        return _trial(step, ref, gains, dt, theta, config, noise)
+
+    return trial
 
 
 def _trial(step, ref, gains, dt, theta, config, noise):

@@ -90,6 +90,28 @@ def test_fixed_step_kernel_matches_solve_ivp():
     assert np.max(np.abs(ours.errors - ref.errors)) <= 1e-4 * np.max(np.abs(ref.errors))
 
 
+@pytest.mark.parametrize("options", [
+    {},
+    {"velocity": "filtered", "noise": 0.02, "quantization": 0.01, "sat": 0.05, "voltage_limit": 0.05, "seed": 4},
+], ids=["exact-sgn", "filtered-noise-sat-clipped"])
+def test_compiled_kernel_equals_the_python_loop(options):
+    # Issue 13: the compiled trial reproduces the reference loop to 1e-9 (it does the same
+    # floating-point operations in the same order, so in practice to the last bit). The
+    # second case exercises every option of the kernel at once; 0.05 V clips the command.
+    full = adaptive_ilc(1).reference
+    short = JointReference(full.t[:301], full.q[:301], full.qd[:301], full.qdd[:301])
+    ref = adaptive_ilc(3, reference=short, kernel="python", **options)
+    ours = adaptive_ilc(3, reference=short, **options)
+    assert (ref.config.pop("kernel"), ours.config.pop("kernel")) == ("python", "compiled")
+    assert ours.config == ref.config
+    np.testing.assert_allclose(ours.rms, ref.rms, rtol=1e-9)
+    for name in ("joints", "torques", "theta"):
+        a, b = getattr(ours, name), getattr(ref, name)
+        assert np.max(np.abs(a - b)) <= 1e-9 * np.max(np.abs(b)), name
+    if "voltage_limit" in options:
+        assert np.max(np.abs(ours.torques)) == 0.05
+
+
 def test_result_round_trips_exactly():
     full = adaptive_ilc(1).reference
     short = JointReference(full.t[:50], full.q[:50], full.qd[:50], full.qdd[:50])
@@ -120,3 +142,7 @@ def test_bad_gains_and_options():
         adaptive_ilc(1, cutoffs=(6, 0))
     with pytest.raises(ConfigError, match="'voltage_limit' = 0"):
         adaptive_ilc(1, voltage_limit=0)
+    with pytest.raises(ConfigError, match="'kernel' = 'fortran': expected one of 'auto', 'compiled', 'python'"):
+        adaptive_ilc(1, kernel="fortran")
+    with pytest.raises(ConfigError, match="'kernel' = 'compiled' with 'integrator' = 'solve_ivp'"):
+        adaptive_ilc(1, integrator="solve_ivp", kernel="compiled")
