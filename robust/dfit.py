@@ -20,8 +20,10 @@ from the fits of earlier data (the previous D-K iteration).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import control
 import numpy as np
@@ -42,6 +44,7 @@ _MAX_AUTO_ORDER = 8
 _WARM_PREFERENCE = 1.0 / 0.9
 _VF_ITERATIONS = 8
 _LM_TOL = 1e-7   # relative change of cost and parameters at which a refinement stops
+_LM_GTOL = 1e-8  # gradient test (least_squares' default)
 _LM_EVALUATIONS = 30   # per parameter: flat directions (near-cancelling pairs) make LM crawl
 _PHASE_STEP, _PHASE_PAD = 0.02, 6.0    # grid step and flat extension (in ln w) of the phase integral
 
@@ -335,37 +338,49 @@ class _Problem:
         self.phase = _minimum_phase(omega / self.scale, self.target)
 
     def log_mag(self, theta, order):
-        return self.terms(theta, order)[0]
+        """ln|d(j w)| at every grid point."""
+        return self.evaluate(theta, order).value
 
-    def terms(self, theta, order):
-        """ln|d| and its Jacobian with respect to theta, at every grid point.
+    def evaluate(self, theta, order) -> "_Terms":
+        """ln|d| at every grid point with the intermediates its Jacobian needs (:meth:`jacobian`).
 
         On s = j w a quadratic is (w_n^2 - w^2) + j 2 zeta w_n w, so everything is real:
         with a = w_n^2 - w^2, b = 2 zeta w_n w, Q = a^2 + b^2, ln|.| = ln(Q) / 2,
         d/d ln w_n = (2 a w_n^2 + b^2) / Q and d/d ln zeta = b^2 / Q.
         """
         w2 = self.w2[:, None]
-        jac = np.empty((w2.shape[0], theta.size))
-        jac[:, 0] = 1.0
-        value = np.full(w2.shape[0], theta[0])
+        value, quadratic, first = theta[0], None, None
         npairs = order // 2
         if npairs:
             pairs = np.exp(theta[1:1 + 4 * npairs].reshape(npairs, 2, 2))   # [pair, zero/pole, (wn, zeta)]
-            sign = np.array([1.0, -1.0])
             wn2 = pairs[:, :, 0] ** 2
             a = wn2.reshape(1, -1) - w2
             b2 = 4.0 * (pairs[:, :, 1] ** 2 * wn2).reshape(1, -1) * w2
             Q = a * a + b2
-            value += 0.5 * np.log(Q) @ np.tile(sign, npairs)
-            signs = np.tile(sign, npairs)[None, :]
-            jac[:, 1:1 + 4 * npairs:2] = signs * (2 * a * wn2.reshape(1, -1) + b2) / Q
-            jac[:, 2:2 + 4 * npairs:2] = signs * b2 / Q
+            value = value + 0.5 * np.log(Q) @ _signs(npairs)
+            quadratic = (wn2.reshape(1, -1), a, b2, Q)
         if order % 2:
             r2 = np.exp(2 * theta[-2:])[None, :]
-            value += 0.5 * (np.log(w2 + r2[:, :1]) - np.log(w2 + r2[:, 1:]))[:, 0]
-            frac = r2 / (w2 + r2)
+            value = value + 0.5 * (np.log(w2 + r2[:, :1]) - np.log(w2 + r2[:, 1:]))[:, 0]
+            first = (r2, w2 + r2)
+        if np.ndim(value) == 0:   # order 0
+            value = np.full(self.w2.size, value)
+        return _Terms(value, quadratic, first)
+
+    def jacobian(self, terms: "_Terms", size: int) -> np.ndarray:
+        """d ln|d| / d theta at every grid point, from :meth:`evaluate`'s intermediates."""
+        jac = np.empty((self.w2.size, size))
+        jac[:, 0] = 1.0
+        if terms.quadratic is not None:
+            wn2, a, b2, Q = terms.quadratic
+            signs = _signs(Q.shape[1] // 2)[None, :]
+            jac[:, 1:1 + 2 * Q.shape[1]:2] = signs * (2 * a * wn2 + b2) / Q
+            jac[:, 2:2 + 2 * Q.shape[1]:2] = signs * b2 / Q
+        if terms.first is not None:
+            r2, shifted = terms.first
+            frac = r2 / shifted
             jac[:, -2], jac[:, -1] = frac[:, 0], -frac[:, 1]
-        return value, jac
+        return jac
 
     def bounds(self, order):
         lo, hi = [-np.inf], [np.inf]
@@ -393,21 +408,33 @@ class _Problem:
         def to_theta(phi):
             return np.where(free, phi, mid + half * np.tanh(phi))
 
+        # MINPACK asks for the Jacobian at the point whose residual it evaluated last: both
+        # come from one evaluation (same numbers as evaluating twice, half the work).
+        last = {"key": None}
+
+        def evaluate(phi):
+            key = phi.tobytes()   # the exact point (array_equal costs 50 times as much)
+            if key != last["key"]:
+                t = np.tanh(phi)
+                last.update(key=key, t=t, terms=self.evaluate(np.where(free, phi, mid + half * t), order))
+            return last
+
         def fun(phi):
-            return self.sqrt_w * (self.log_mag(to_theta(phi), order) - self.target)
+            return self.sqrt_w * (evaluate(phi)["terms"].value - self.target)
 
         def jac(phi):
-            slope = np.where(free, 1.0, half * (1.0 - np.tanh(phi) ** 2))
-            return self.sqrt_w[:, None] * self.terms(to_theta(phi), order)[1] * slope[None, :]
+            state = evaluate(phi)
+            slope = np.where(free, 1.0, half * (1.0 - state["t"] ** 2))
+            return self.sqrt_w[:, None] * self.jacobian(state["terms"], phi.size) * slope[None, :]
 
         ratio = np.clip((theta - mid) / half, -1 + 1e-9, 1 - 1e-9)
         phi = np.where(free, theta, np.arctanh(ratio))
-        sol = scipy.optimize.least_squares(fun, phi, jac=jac, method="lm", x_scale="jac",
-                                           ftol=_LM_TOL, xtol=_LM_TOL, max_nfev=_LM_EVALUATIONS * theta.size)
-        return to_theta(sol.x), float(sol.cost)
-
-    def cost(self, theta, order) -> float:
-        return float(0.5 * np.sum((self.sqrt_w * (self.log_mag(theta, order) - self.target)) ** 2))
+        # MINPACK's lmder through leastsq: the same call as least_squares(method="lm",
+        # x_scale="jac", gtol=1e-8) makes, without its per-evaluation wrappers (a third of the
+        # fit's time on small problems).
+        x, _, info, _, _ = scipy.optimize.leastsq(fun, phi, Dfun=jac, full_output=True, ftol=_LM_TOL, xtol=_LM_TOL,
+                                                  gtol=_LM_GTOL, maxfev=_LM_EVALUATIONS * theta.size)
+        return to_theta(x), float(0.5 * np.dot(info["fvec"], info["fvec"]))
 
     def extend(self, theta, order):
         """Best order-``order`` fit (and its cost) from an order-(order - 1) fit plus one new pair."""
@@ -447,6 +474,21 @@ class _Problem:
             max_log_error=float(np.max(np.abs(err[used]))),
             rms_log_error=float(np.sqrt(np.sum(self.weight * err**2) / np.sum(self.weight))),
         )
+
+
+class _Terms(NamedTuple):
+    """ln|d| on the grid and the intermediates of its Jacobian: (w_n^2, a, b^2, Q) of the
+    quadratics and (r^2, w^2 + r^2) of the first-order factor (None when absent)."""
+
+    value: np.ndarray
+    quadratic: tuple | None
+    first: tuple | None
+
+
+@functools.cache
+def _signs(npairs: int) -> np.ndarray:
+    """+1 for each quadratic zero, -1 for each pole, in parameter order."""
+    return np.tile([1.0, -1.0], npairs)
 
 
 def _add_factor(theta, order, log_z, log_p):
