@@ -3,6 +3,7 @@
 Run by hand on a quiet machine::
 
     python benchmarks/bench_musyn.py [--problem thesis|distillation|both] [--repeat 3] [--dkpy-jobs 1]
+    python benchmarks/bench_musyn.py --dfit-against REV [--problem ...] [--repeat 3]
 
 Issue 4 target: equal or lower mu on the same dense grid, and >= 10x faster, on
 
@@ -20,6 +21,12 @@ by ``robust.mussv`` on the same dense grid. BLAS runs one thread for both (set b
 before numpy loads); ``--dkpy-jobs`` is dkpy's joblib pool for the mu LMIs (1: one core
 like ours; -1: every core, dkpy's default). Ours is timed as the best of ``--repeat`` runs,
 dkpy once (it takes minutes).
+
+``--dfit-against REV`` (issue 13: the D-fit was 68 % of the D-K time) times our D-K iteration
+instead with ``robust/dfit.py`` as of git revision REV against the working tree's, alternated
+``--repeat`` times in one process: CPU time (``process_time``: on a shared machine less noisy
+than wall time) of ``musyn`` and of the D-fits inside it, and the largest relative change of
+any iteration's gamma and mu peak and of the dense-grid peak (target: <= 1e-6).
 """
 
 from __future__ import annotations
@@ -30,14 +37,21 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402  (the thread limits must precede numpy)
+import importlib.util  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import control  # noqa: E402
 import numpy as np  # noqa: E402
 
 import ilcdata  # noqa: E402
 from ilcbase.lti import freqresp  # noqa: E402
+import robust.dksyn  # noqa: E402
+import robust.dfit  # noqa: E402
 from robust import coprime_factors, generalized_plant, lft_lower, musyn, mussv  # noqa: E402
 
 K_STEPS = 5
@@ -117,15 +131,78 @@ def compare(problem, repeat, jobs) -> bool:
     return ok
 
 
+def dfit_of(revision: str):
+    """robust/dfit.py as of a git revision, imported as a separate module."""
+    root = Path(__file__).resolve().parents[1]
+    source = subprocess.run(["git", "show", f"{revision}:robust/dfit.py"], cwd=root, check=True,
+                            capture_output=True, text=True).stdout
+    path = Path(tempfile.mkdtemp()) / "dfit_baseline.py"
+    path.write_text(source)
+    spec = importlib.util.spec_from_file_location("dfit_baseline", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module   # dataclasses look their module up while the class is built
+    spec.loader.exec_module(module)
+    return module
+
+
+def timed_dk(problem, dfit):
+    """CPU seconds of musyn and of the D-fits inside it, with ``dfit``'s iter_magnitude_fits."""
+    spent = [0.0]
+
+    def fits(*args, **kwargs):
+        sequence = dfit.iter_magnitude_fits(*args, **kwargs)
+        while True:
+            start = time.process_time()
+            fit = next(sequence, None)
+            spent[0] += time.process_time() - start
+            if fit is None:
+                return
+            yield fit
+
+    robust.dksyn.iter_magnitude_fits = fits
+    try:
+        start = time.process_time()
+        result = musyn(problem["P"], problem["nmeas"], problem["ncon"], problem["blocks"], problem["omega"],
+                       max_iterations=K_STEPS, patience=K_STEPS)
+        return time.process_time() - start, spent[0], result
+    finally:
+        robust.dksyn.iter_magnitude_fits = robust.dfit.iter_magnitude_fits
+
+
+def compare_dfit(problem, revision, repeat) -> bool:
+    print(f"== {problem['name']}: D-fit of {revision} against the working tree, {K_STEPS} K-steps, CPU time")
+    versions = {revision: dfit_of(revision), "working tree": robust.dfit}
+    best = {}
+    for _ in range(repeat):
+        for label, module in versions.items():
+            total, fit, result = timed_dk(problem, module)
+            if label not in best or total < best[label][0]:
+                best[label] = (total, fit, result)
+    (t0, f0, r0), (t1, f1, r1) = best[revision], best["working tree"]
+    pairs = [(a.gamma, b.gamma) for a, b in zip(r0.history, r1.history)]
+    pairs += [(a.mu_peak, b.mu_peak) for a, b in zip(r0.history, r1.history)] + [(r0.mu_peak_check, r1.mu_peak_check)]
+    change = max(abs(b - a) / abs(a) for a, b in pairs) if len(r0.history) == len(r1.history) else float("inf")
+    for label, (total, fit, _) in best.items():
+        print(f"{label:>14}: musyn {total:6.2f} s, D-fit {fit:6.2f} s ({100 * fit / total:.0f} % of D-K)")
+    print(f"D-K {t0 / t1:.2f}x, D-fit {f0 / f1:.2f}x faster; largest relative change of gamma / mu peaks "
+          f"{change:.1e} (target <= 1e-6)")
+    return change <= 1e-6
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--problem", choices=("thesis", "distillation", "both"), default="both")
     parser.add_argument("--repeat", type=int, default=3, help="runs of ours; the best time counts (default 3)")
     parser.add_argument("--dkpy-jobs", type=int, default=1, help="dkpy's joblib pool for the mu LMIs (default 1)")
+    parser.add_argument("--dfit-against", metavar="REV", help="time our D-K with robust/dfit.py of git REV instead")
     args = parser.parse_args()
+    print(f"load: {' '.join(f'{v:.2f}' for v in os.getloadavg())} (1, 5, 15 min)")
     problems = {"thesis": [thesis_problem], "distillation": [distillation_problem],
                 "both": [thesis_problem, distillation_problem]}[args.problem]
-    results = [compare(make(), args.repeat, args.dkpy_jobs) for make in problems]
+    if args.dfit_against:
+        results = [compare_dfit(make(), args.dfit_against, args.repeat) for make in problems]
+    else:
+        results = [compare(make(), args.repeat, args.dkpy_jobs) for make in problems]
     raise SystemExit(0 if all(results) else 1)
 
 
