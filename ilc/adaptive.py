@@ -406,11 +406,15 @@ def _result(model, gains, ref, dt, config, out):
 def _hf_energy(torques: np.ndarray, dt: float, cutoff: float) -> np.ndarray:
     """Energy of the command above ``cutoff`` rad/s per trial (Parseval on the trial's FFT)."""
     n = torques.shape[1]
-    spectrum = scipy.fft.rfft(torques, axis=1)
+    power = np.abs(scipy.fft.rfft(torques, axis=1)) ** 2
     omega = 2 * np.pi * scipy.fft.rfftfreq(n, dt)
-    spectrum[:, omega <= cutoff] = 0.0
-    high = scipy.fft.irfft(spectrum, n, axis=1)
-    return np.sum(high**2, axis=(1, 2)) * dt
+    # sum_t x_hf(t)^2 = (1/n) sum_k c_k |X_k|^2 over the bins above the cutoff, c_k = 2 for the
+    # bins that stand for a conjugate pair, 1 for DC and (n even) the Nyquist bin
+    weight = np.where(omega > cutoff, 2.0, 0.0)
+    weight[0] = min(weight[0], 1.0)
+    if n % 2 == 0:
+        weight[-1] = min(weight[-1], 1.0)
+    return np.einsum("knj,n->k", power, weight) * dt / n
 
 
 def model_from_dict(d: dict) -> ActuatedArm:
