@@ -342,7 +342,7 @@ class _Problem:
         return self.evaluate(theta, order).value
 
     def evaluate(self, theta, order) -> "_Terms":
-        """ln|d| at every grid point with the intermediates its Jacobian needs (:meth:`jacobian`).
+        """ln|d| at every grid point with the intermediates its Jacobian needs (:func:`_weighted_jacobian`).
 
         On s = j w a quadratic is (w_n^2 - w^2) + j 2 zeta w_n w, so everything is real:
         with a = w_n^2 - w^2, b = 2 zeta w_n w, Q = a^2 + b^2, ln|.| = ln(Q) / 2,
@@ -367,21 +367,6 @@ class _Problem:
             value = np.full(self.w2.size, value)
         return _Terms(value, quadratic, first)
 
-    def jacobian(self, terms: "_Terms", size: int) -> np.ndarray:
-        """d ln|d| / d theta at every grid point, from :meth:`evaluate`'s intermediates."""
-        jac = np.empty((self.w2.size, size))
-        jac[:, 0] = 1.0
-        if terms.quadratic is not None:
-            wn2, a, b2, Q = terms.quadratic
-            signs = _signs(Q.shape[1] // 2)[None, :]
-            jac[:, 1:1 + 2 * Q.shape[1]:2] = signs * (2 * a * wn2 + b2) / Q
-            jac[:, 2:2 + 2 * Q.shape[1]:2] = signs * b2 / Q
-        if terms.first is not None:
-            r2, shifted = terms.first
-            frac = r2 / shifted
-            jac[:, -2], jac[:, -1] = frac[:, 0], -frac[:, 1]
-        return jac
-
     def bounds(self, order):
         lo, hi = [-np.inf], [np.inf]
         pair_lo = [math.log(self.lo), math.log(_ZETA_MIN)]
@@ -399,6 +384,7 @@ class _Problem:
 
         Each bounded parameter is ``mid + half * tanh(phi)``, so the iterates stay inside the
         box without the trust-region machinery of a bounded solver (several times faster).
+        The Jacobian is one compiled pass over :meth:`evaluate`'s intermediates.
         """
         lo, hi = self.bounds(order)
         free = ~np.isfinite(lo)
@@ -425,7 +411,10 @@ class _Problem:
         def jac(phi):
             state = evaluate(phi)
             slope = np.where(free, 1.0, half * (1.0 - state["t"] ** 2))
-            return self.sqrt_w[:, None] * self.jacobian(state["terms"], phi.size) * slope[None, :]
+            out = np.empty((self.w2.size, phi.size))
+            quadratic, first = state["terms"].quadratic or _NO_QUADRATIC, state["terms"].first or _NO_FIRST
+            _compiled_jacobian()(*quadratic, *first, self.sqrt_w, slope, out)
+            return out
 
         ratio = np.clip((theta - mid) / half, -1 + 1e-9, 1 - 1e-9)
         phi = np.where(free, theta, np.arctanh(ratio))
@@ -474,6 +463,45 @@ class _Problem:
             max_log_error=float(np.max(np.abs(err[used]))),
             rms_log_error=float(np.sqrt(np.sum(self.weight * err**2) / np.sum(self.weight))),
         )
+
+
+def _weighted_jacobian(wn2, a, b2, Q, r2, shifted, sqrt_w, slope, jac):
+    """sqrt(w) (d ln|d| / d theta) slope into ``jac`` from :meth:`_Problem.evaluate`'s
+    intermediates (``_NO_QUADRATIC`` / ``_NO_FIRST`` for absent factors): the weighted Jacobian
+    and the chain rule of the box in one pass (compiled by :func:`_compiled_jacobian`).
+
+    d ln|quadratic| / d ln w_n = (2 a w_n^2 + b^2) / Q, d / d ln zeta = b^2 / Q (signs: + for
+    zeros, - for poles); d ln|s + r| / d ln r = r^2 / (w^2 + r^2). Written as the numpy form
+    was, operation by operation (no fastmath), so the numbers are the same to the last bit:
+    the D-K iteration downstream amplifies any rounding change to the size of its K-step
+    tolerance (1e-5 on the thesis and distillation problems).
+    """
+    m, n = jac.shape
+    nq = Q.shape[1]
+    for i in range(m):
+        jac[i, 0] = sqrt_w[i] * 1.0 * slope[0]
+        for k in range(nq):
+            sign = 1.0 - 2.0 * (k % 2)
+            jac[i, 1 + 2 * k] = sqrt_w[i] * ((sign * (2.0 * a[i, k] * wn2[0, k] + b2[i, k])) / Q[i, k]) * slope[1 + 2 * k]
+            jac[i, 2 + 2 * k] = sqrt_w[i] * ((sign * b2[i, k]) / Q[i, k]) * slope[2 + 2 * k]
+        if shifted.shape[0] > 0:
+            jac[i, n - 2] = sqrt_w[i] * (r2[0, 0] / shifted[i, 0]) * slope[n - 2]
+            jac[i, n - 1] = sqrt_w[i] * (-(r2[0, 1] / shifted[i, 1])) * slope[n - 1]
+
+
+_NO_QUADRATIC = (np.empty((1, 0)), np.empty((0, 0)), np.empty((0, 0)), np.empty((0, 0)))
+_NO_FIRST = (np.empty((1, 2)), np.empty((0, 2)))
+
+
+@functools.cache
+def _compiled_jacobian():
+    """numba loads (~0.5 s) and compiles (or reads its cache) on the first fit, not on import."""
+    import numba
+
+    try:
+        return numba.njit(cache=True, nogil=True)(_weighted_jacobian)
+    except RuntimeError:   # no writable cache directory: compile in memory
+        return numba.njit(nogil=True)(_weighted_jacobian)
 
 
 class _Terms(NamedTuple):

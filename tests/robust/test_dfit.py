@@ -102,3 +102,23 @@ def test_warm_starts_keep_fits_of_similar_data_close():
     # the order-3 fit follows the data, and its poles move by about as much as the data did
     assert again[3].max_log_error < 0.02
     np.testing.assert_allclose(np.sort(np.abs(again[3].poles)), np.sort(np.abs(first[3].poles)), rtol=0.2)
+
+
+def test_compiled_jacobian_is_the_derivative_of_the_log_magnitude():
+    # The LM refinement's Jacobian (one compiled pass) against central differences of ln|d|,
+    # for a first-order factor alone, a quadratic pair alone, and both. Step 1e-6 in the log
+    # parameters: truncation ~1e-12, rounding ~1e-16 * |ln d| / 1e-6 ~ 1e-9 -> atol 1e-7.
+    from robust.dfit import _NO_FIRST, _NO_QUADRATIC, _compiled_jacobian, _Problem
+
+    rng = np.random.default_rng(11)
+    problem = _Problem(OMEGA, _mag([-1.0, -7.0], [-3.0, -50.0], 1.5), np.ones(OMEGA.size))
+    for order in (1, 2, 3):
+        theta = rng.normal(0.0, 0.5, 1 + 2 * order)
+        terms = problem.evaluate(theta, order)
+        jac = np.empty((OMEGA.size, theta.size))
+        _compiled_jacobian()(*(terms.quadratic or _NO_QUADRATIC), *(terms.first or _NO_FIRST), np.ones(OMEGA.size),
+                             np.ones(theta.size), jac)
+        h = 1e-6
+        numeric = np.stack([(problem.log_mag(theta + h * e, order) - problem.log_mag(theta - h * e, order)) / (2 * h)
+                            for e in np.eye(theta.size)], axis=1)
+        np.testing.assert_allclose(jac, numeric, atol=1e-7)
