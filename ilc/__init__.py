@@ -16,7 +16,7 @@ from .dynamics import (
 from .motor import MotorParameters, motor_constants, motor_plant
 from .actuated_arm import ActuatedArm
 from .adaptive import (
-    INTEGRATORS, VELOCITIES, AdaptiveGains, AdaptiveILCResult, adaptive_ilc, composite_energy, model_from_dict,
+    INTEGRATORS, KERNELS, VELOCITIES, AdaptiveGains, AdaptiveILCResult, adaptive_ilc, composite_energy, model_from_dict,
     parameter_bound,
 )
 from .records import merge_arrays, read_adaptive, read_trials, split_arrays
@@ -73,6 +73,7 @@ __all__ = [
     "ActuatedArm",
     "VELOCITIES",
     "INTEGRATORS",
+    "KERNELS",
     "AdaptiveGains",
     "AdaptiveILCResult",
     "adaptive_ilc",
