@@ -1,9 +1,19 @@
-"""The pipeline's configuration: a documented TOML file shipped with the package.
+"""The pipeline's configuration: documented TOML, merged onto the shipped defaults, then checked.
 
 ``default.toml`` (beside this module) holds every key with its default and a comment saying
-what it does. A user's file overrides any subset; a key the defaults do not have is an error
-with a "did you mean" suggestion, and a value of the wrong type is an error naming file,
-key, value and the expected type.
+what it does; ``cases/*.toml`` are whole cases written in those keys (``cases/thesis.toml`` is
+the bundled thesis case that ``ilc run`` runs without arguments). A user's file overrides any
+subset. Loading goes in three steps:
+
+1. merge: every key and type is checked against the defaults (an unknown key is an error with
+   a "did you mean" suggestion; a wrong type names file, key, value and the expected type);
+   ``links`` and ``simulate.w1`` are tables whose keys the user names;
+2. links: each ``[links.NAME]`` table is completed from ``[link]`` and the stage tables, so a
+   link carries every setting it runs with (``config["links"]["elbow"]["design"]["w1"]``);
+3. paths: file names are resolved against the directory of the file that names them
+   (``ilcdata:NAME`` is a bundled file).
+
+Ranges, choices and the memory a run needs are checked by :mod:`ilccli.schema`.
 """
 
 from __future__ import annotations
@@ -22,7 +32,25 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
-__all__ = ["default_text", "default_config", "load_config", "merge_config"]
+__all__ = ["default_text", "default_config", "case_names", "case_text", "load_config", "merge_config",
+           "LINK_STAGES", "STAGE_TABLES", "OPTIONAL", "BUNDLED_PREFIX"]
+
+# Stages run per link, in pipeline order, and the stage tables a link may override.
+LINK_STAGES = ("identify", "reduce", "design", "analyze", "export", "simulate")
+STAGE_TABLES = ("identify", "reduce", "design", "analyze", "export", "simulate")
+# Keys written as "# key = value" in default.toml: absent unless set; their type.
+OPTIONAL = {"link.dt": float, "export.dt": float, "simulate.dt": float}
+# Tables whose keys the user names (each value checked like the example's values).
+_FREE = {"links": dict, "simulate.w1": str}
+# Keys of earlier versions, with what replaced them.
+_REPLACED = {
+    "case.links": "links are tables now: [links.NAME] with estimation and validation records "
+                  "(see `ilc config --dump`; the thesis case: `ilc config --dump thesis`)",
+    "identify.variant": "name the records of each link: [links.NAME] estimation = ..., validation = ...",
+    "simulate.links": "list \"simulate\" in case.stages or in a link's stages",
+}
+BUNDLED_PREFIX = "ilcdata:"
+_PATH_KEYS = ("estimation", "validation", "truth")
 
 
 def default_text() -> str:
@@ -34,19 +62,54 @@ def default_config() -> dict[str, Any]:
     return tomllib.loads(default_text())
 
 
-def load_config(path: str | Path | None = None) -> dict[str, Any]:
-    """Defaults overridden by the TOML file at ``path`` (defaults alone when ``path`` is None)."""
-    defaults = default_config()
-    if path is None:
-        return defaults
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"configuration '{path}': file not found")
+def case_names() -> list[str]:
+    """Names of the cases shipped with the toolkit (``ilc run NAME``)."""
+    root = resources.files(__package__).joinpath("cases")
+    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+
+
+def case_text(name: str) -> str:
+    """The TOML of a shipped case, e.g. ``case_text("thesis")``."""
+    if name not in case_names():
+        raise ConfigError(f"case '{name}': not a bundled case; bundled: {', '.join(case_names())} "
+                          "(or give a configuration file, e.g. my.toml)")
+    return resources.files(__package__).joinpath("cases", f"{name}.toml").read_text(encoding="utf-8")
+
+
+def load_config(source: str | Path | None = None) -> dict[str, Any]:
+    """The checked configuration of a file, of a bundled case (by name), or of the thesis case (None).
+
+    The result has ``source`` (where it came from) beside the tables.
+    """
+    from .schema import check_config
+
+    text, where, base = _source(source)
     try:
-        user = tomllib.loads(path.read_text(encoding="utf-8"))
+        user = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"configuration '{path}': not valid TOML ({exc})") from exc
-    return merge_config(defaults, user, where=f"configuration '{path}'")
+        raise ConfigError(f"{where}: not valid TOML ({exc})") from exc
+    config = merge_config(default_config(), user, where=where)
+    config["links"] = {name: _link(config, name, table, where) for name, table in config["links"].items()}
+    _resolve_paths(config, base)
+    for link in config["links"].values():
+        _record_dt(link)
+    check_config(config, where)
+    config["source"] = where
+    return config
+
+
+def _source(source) -> tuple[str, str, Path]:
+    """(TOML text, how errors name it, the directory its paths are relative to)."""
+    if source is None:
+        source = "thesis"
+    path = Path(source)
+    if not path.suffix and not path.exists() and str(source) in case_names():
+        cases = Path(str(resources.files(__package__).joinpath("cases")))
+        return case_text(str(source)), f"case '{source}'", cases
+    if not path.is_file():
+        hint = "" if path.suffix else f" (bundled cases: {', '.join(case_names())})"
+        raise ConfigError(f"configuration '{path}': file not found{hint}")
+    return path.read_text(encoding="utf-8"), f"configuration '{path}'", path.resolve().parent
 
 
 def merge_config(defaults: dict[str, Any], user: dict[str, Any], where: str = "configuration") -> dict[str, Any]:
@@ -59,7 +122,15 @@ def merge_config(defaults: dict[str, Any], user: dict[str, Any], where: str = "c
 def _merge_into(target: dict[str, Any], user: dict[str, Any], where: str, prefix: str) -> None:
     for key, value in user.items():
         dotted = f"{prefix}{key}"
+        if dotted in _FREE:
+            target[key] = _free_table(value, _FREE[dotted], where, dotted)
+            continue
         if key not in target:
+            if dotted in OPTIONAL:
+                target[key] = _optional(value, OPTIONAL[dotted], where, dotted)
+                continue
+            if dotted in _REPLACED:
+                raise ConfigError(f"{where}: '{dotted}' = {value!r} is no longer a key; {_REPLACED[dotted]}")
             raise ConfigError(f"{where}: unknown key '{dotted}'{_suggestion(key, target, prefix)}")
         expected = target[key]
         if isinstance(expected, dict):
@@ -68,6 +139,97 @@ def _merge_into(target: dict[str, Any], user: dict[str, Any], where: str, prefix
             _merge_into(expected, value, where, prefix=f"{dotted}.")
             continue
         target[key] = _checked(value, expected, where, dotted)
+
+
+def _free_table(value: Any, kind: type, where: str, dotted: str) -> dict[str, Any]:
+    """A table whose keys the user names; it replaces the default table as a whole."""
+    if not isinstance(value, dict):
+        raise ConfigError(f"{where}: '{dotted}' must be a table (name = value), got {value!r}")
+    for name, item in value.items():
+        if not isinstance(item, kind):
+            what = "a table" if kind is dict else "a string"
+            raise ConfigError(f"{where}: '{dotted}.{name}' = {item!r}; expected {what}")
+    return dict(value)
+
+
+def _optional(value: Any, kind: type, where: str, dotted: str) -> Any:
+    if kind is float and isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    raise ConfigError(f"{where}: '{dotted}' = {value!r}; expected {_describe(kind())}")
+
+
+def _link(config: dict[str, Any], name: str, table: dict[str, Any], where: str) -> dict[str, Any]:
+    """One link's full settings: [link] and the stage tables, overridden by [links.NAME]."""
+    prefix = f"links.{name}."
+    link = deepcopy(config["link"])
+    link.update({stage: deepcopy(config[stage]) for stage in STAGE_TABLES})
+    for key, value in table.items():
+        dotted = f"{prefix}{key}"
+        if key in STAGE_TABLES:
+            if not isinstance(value, dict):
+                raise ConfigError(f"{where}: '{dotted}' must be a table of [{key}] settings, got {value!r}")
+            _merge_into(link[key], value, where, prefix=f"{dotted}.")
+        elif key in link:
+            link[key] = _checked(value, link[key], where, dotted)
+        elif f"link.{key}" in OPTIONAL:
+            link[key] = _optional(value, OPTIONAL[f"link.{key}"], where, dotted)
+        else:
+            known = {**link, **{k.split(".")[1]: None for k in OPTIONAL if k.startswith("link.")}}
+            raise ConfigError(f"{where}: unknown key '{dotted}'{_suggestion(key, known, prefix)}")
+    if not link["stages"]:
+        link["stages"] = list(config["case"]["stages"])
+    return link
+
+
+def _resolve_paths(config: dict[str, Any], base: Path) -> None:
+    """File names become absolute paths (relative ones against ``base``); ``ilcdata:NAME`` a bundled file."""
+    for link in config["links"].values():
+        for key in _PATH_KEYS:
+            link[key] = resolve_path(link[key], base)
+        if _is_file_spec(link["controller"]):
+            link["controller"] = resolve_path(link["controller"], base)
+        _resolve_stage_paths(link, base)
+    _resolve_stage_paths(config, base)
+
+
+def _resolve_stage_paths(tables: dict[str, Any], base: Path) -> None:
+    design, sim = tables["design"], tables["simulate"]
+    for key in ("w1", "w2"):
+        design[key] = _spec(design[key], base)
+    sim["w1"] = {k: _spec(v, base) for k, v in sim["w1"].items()}
+    sim["filter"], sim["reference"] = _spec(sim["filter"], base), resolve_path(sim["reference"], base)
+
+
+def _record_dt(link: dict[str, Any]) -> None:
+    """A link without ``dt`` gets its estimation record's sample time (sidecar or t column)."""
+    if "dt" in link or not link["estimation"] or not Path(link["estimation"]).is_file():
+        return
+    from sysid import read_record
+
+    variables = dict(item.split("=", 1) for item in link["variables"].split(",") if "=" in item)
+    record = read_record(link["estimation"], variables={k.strip(): v.strip() for k, v in variables.items()})
+    link["dt"] = float(record.dt)
+
+
+def resolve_path(text: str, base: Path) -> str:
+    """A path as written in a configuration, made absolute ("" stays "")."""
+    if not text:
+        return text
+    if text.startswith(BUNDLED_PREFIX):
+        import ilcdata
+
+        return str(ilcdata.path(text[len(BUNDLED_PREFIX):]))
+    path = Path(text).expanduser()
+    return str(path if path.is_absolute() else (base / path).resolve())
+
+
+def _is_file_spec(text: str) -> bool:
+    return text.startswith(BUNDLED_PREFIX) or text.endswith((".json", ".mat"))
+
+
+def _spec(text: str, base: Path) -> str:
+    """A weight or filter: a model file is resolved, any other text (a TF, a preset) kept."""
+    return resolve_path(text, base) if _is_file_spec(text) else text
 
 
 def _checked(value: Any, expected: Any, where: str, dotted: str) -> Any:

@@ -19,7 +19,7 @@ from ilcbase.progress import set_quiet
 __all__ = ["main", "COMMANDS"]
 
 # Order is the order of the pipeline; it is also the order of `ilc --help`.
-COMMANDS: tuple[str, ...] = ("identify", "reduce", "analyze", "design", "export", "simulate", "adaptive", "report", "run", "config")
+COMMANDS: tuple[str, ...] = ("identify", "reduce", "analyze", "design", "export", "simulate", "adaptive", "report", "run", "config", "init")
 
 EXIT_OK = 0
 EXIT_ERROR = 2

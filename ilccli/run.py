@@ -1,10 +1,13 @@
-"""``ilc run``: the whole pipeline on the bundled thesis case or on a configuration file.
+"""``ilc run``: the whole pipeline on a case: the bundled thesis case, another bundled case, or a file.
 
 Every stage is one of the ``ilc`` subcommands, run in this process with arguments made from
-the configuration and writing into its stage directory (layout in :mod:`reports.layout`), so
-``ilc run`` is exactly the sequence of commands the README walks through. A stage's printed
-summary goes to ``out/<case>/log.txt``; the console gets one line per stage (and the stages'
-own progress lines) unless ``--quiet``.
+the configuration (:mod:`ilccli.configuration`) and writing into its stage directory (layout
+in :mod:`reports.layout`), so ``ilc run`` is exactly the sequence of commands the docs walk
+through. Stages form a DAG (each names the stages it needs, :mod:`ilccli.pipeline`); a link's
+stages are ``<link>/identify`` ... ``<link>/simulate``, the case-level ones ``thesis/analyze``,
+``thesis/reference`` and ``arm/adaptive``. A stage's printed summary goes to
+``out/<case>/log.txt``; the console gets one line per stage (and the stages' own progress
+lines) unless ``--quiet``.
 """
 
 from __future__ import annotations
@@ -18,21 +21,26 @@ from typing import Any
 
 import ilcdata
 from ilcbase.artifacts import write_artifact
-from ilcbase.errors import ConfigError
-from reports.layout import ADAPTIVE_VARIANTS, TRIAL_VARIANTS
+from ilcbase.lti import freqresp
+from sysid.record import sidecar_path
 
 from .configuration import load_config
 from .pipeline import Stage, StageContext, run_pipeline
 
-__all__ = ["register", "run", "build_stages"]
+__all__ = ["register", "run", "build_stages", "THESIS_MODELS"]
+
+# The thesis's models overlaid on the report's figures (cf. thesis figs. 4.6-4.9, 5.3, 5.4).
+THESIS_MODELS = ("thesis-g1", "thesis-g1r", "thesis-g2", "thesis-g2r", "thesis-controller")
 
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
-        "run", help="the whole pipeline: identify, reduce, design, export, simulate, adaptive, report",
-        description="Run every stage on the bundled thesis case (no argument) or as CONFIG.toml says; stages "
-        "whose inputs, configuration and code did not change are not rerun.")
-    parser.add_argument("config", nargs="?", metavar="CONFIG.toml", help="configuration (see `ilc config --dump`)")
+        "run", help="the whole pipeline: identify, reduce, design, analyze, export, simulate, adaptive, report",
+        description="Run every configured stage of a case: the bundled thesis case (no argument), a bundled case by "
+        "name, or CONFIG.toml (see `ilc config --dump`, `ilc init DIR`); stages whose inputs, configuration and code "
+        "did not change are not rerun.")
+    parser.add_argument("config", nargs="?", metavar="CONFIG.toml|CASE",
+                        help="configuration file or bundled case name (default: thesis)")
     parser.add_argument("--out", type=Path, metavar="DIR", help="case directory (default out/<case.name>)")
     parser.set_defaults(handler=run)
 
@@ -42,12 +50,12 @@ def run(args) -> int:
     case_dir = args.out or Path("out") / config["case"]["name"]
     case_dir.mkdir(parents=True, exist_ok=True)
     with _log_file(case_dir / "log.txt") as log:
-        logging.getLogger("ilc").info("ilc run %s -> %s", args.config or "(defaults)", case_dir)
+        logging.getLogger("ilc").info("ilc run %s -> %s", config["source"], case_dir)
         write_artifact(case_dir / "config.json", "config", config, config=config)
         stages = build_stages(config, log)
         runs = run_pipeline(stages, case_dir)
         _write_pipeline(case_dir, runs, config)
-        report = run_pipeline([_report_stage(runs)], case_dir)
+        report = run_pipeline([_report_stage(runs, config)], case_dir)
     files = {name: os.path.normpath(path) for name, path in report[0].outputs.items()}
     print(f"report: {files['html']}")
     print(f"        {files['pdf']}")
@@ -55,104 +63,168 @@ def run(args) -> int:
 
 
 def build_stages(config: dict[str, Any], log) -> list[Stage]:
-    """The pipeline's stages, in order, from a merged configuration."""
+    """The pipeline's stages, in order, from a loaded configuration."""
     stages: list[Stage] = []
-    for link in config["case"]["links"]:
-        stages += _link_stages(config, link, log)
+    for name, link in config["links"].items():
+        stages += [_LINK_STAGES[stage](name, link, log) for stage in _ordered(link["stages"])]
     if config["analyze"]["thesis_controller"]:
         stages.append(_thesis_analysis(config, log))
-    for link in config["simulate"]["links"]:
-        stages.append(_simulate_stage(config, link, log))
-    if config["adaptive"]["variants"]:
+    if config["case"]["compare_with_thesis"]:
+        stages.append(_thesis_reference())
+    if config["adaptive"]["enabled"]:
         stages.append(_adaptive_stage(config, log))
     return stages
 
 
-def _link_stages(config, link: int, log) -> list[Stage]:
-    g = f"link{link}"
-    ident, red, des, exp = config["identify"], config["reduce"], config["design"], config["export"]
-    variant = f"-{ident['variant']}" if ident["variant"] else ""
-    filter_spec = f"{config['analyze']['filter']:g}"
-    return [
-        _command(f"{g}/identify", log, ident, [],
-                 lambda c: [["identify", "--bundled", f"{g}{variant}", "--orders", ident["orders"], "--route",
-                             ident["route"], "-o", c.directory / "plant.json"]], {"plant": "plant.json"}),
-        _command(f"{g}/reduce", log, red, [f"{g}/identify"],
-                 lambda c: [["reduce", _up(c, "identify", "plant"), "--order", red["order"], "--method", red["method"],
-                             "-o", c.directory / "nominal.json"]], {"nominal": "nominal.json"}),
-        _command(f"{g}/design", log, des, [f"{g}/reduce"],
-                 lambda c: [["design", _up(c, "reduce", "nominal"), "--w1", des["w1"], "--w2", des["w2"],
-                             "--max-iterations", des["max_iterations"], "--max-order", des["max_order"],
-                             "--reduce-rtol", des["reduce_rtol"], "--check", des["check"],
-                             "-o", c.directory / "controller.json"]], {"controller": "controller.json"}),
-        _command(f"{g}/analyze", log, config["analyze"], [f"{g}/reduce", f"{g}/design"],
-                 lambda c: [["analyze", "--plant", _up(c, "reduce", "nominal"), "--controller",
-                             _up(c, "design", "controller"), *flags, "-o", c.directory / name]
-                            for flags, name in (([], "analysis.json"), (["--filter", filter_spec], "analysis-filter.json"))],
-                 {"analysis": "analysis.json", "analysis-filter": "analysis-filter.json"}),
-        _command(f"{g}/export", log, exp, [f"{g}/design"],
-                 lambda c: [["export", _up(c, "design", "controller"), "--dt", exp["dt"], "--format", exp["formats"],
-                             "--name", exp["name"], *(["--prewarp", exp["prewarp"]] if exp["prewarp"] else []),
-                             "-o", c.directory / "export"]],
-                 _export_files(exp["formats"])),
-    ]
+def _ordered(stages) -> list[str]:
+    return [s for s in _LINK_STAGES if s in stages]
 
 
-def _export_files(formats: str) -> dict[str, str]:
+def _identify(name, link, log) -> Stage:
+    ident = link["identify"]
+    records = {"estimation": link["estimation"], "validation": link["validation"]}
+    inputs = dict(records)
+    for key, record in records.items():
+        if Path(record).suffix.lower() != ".mat" and sidecar_path(record).is_file():
+            inputs[f"{key}-sidecar"] = str(sidecar_path(record))   # the sidecar holds dt and the controller
+    options = ["--orders", ident["orders"], "--route", ident["route"], "--discretization", link["discretization"]]
+    if link["controller"]:
+        options += ["--controller", link["controller"]]
+        if Path(link["controller"]).is_absolute():
+            inputs["controller"] = link["controller"]
+    if link["variables"]:
+        options += ["--variables", link["variables"]]
+    if Path(link["estimation"]).suffix.lower() == ".mat" and "dt" in link:
+        options += ["--dt", link["dt"]]
+    settings = {**ident, "controller": "" if "controller" in inputs else link["controller"],
+                "discretization": link["discretization"], "variables": link["variables"], "dt": link.get("dt")}
+    return _command(f"{name}/identify", log, settings, [],
+                    lambda c: [["identify", records["estimation"], "--validate", records["validation"], *options,
+                                "-o", c.directory / "plant.json"]], {"plant": "plant.json"}, inputs=inputs)
+
+
+def _reduce(name, link, log) -> Stage:
+    red = link["reduce"]
+    return _command(f"{name}/reduce", log, red, [f"{name}/identify"],
+                    lambda c: [["reduce", _up(c, "identify", "plant"), "--order", red["order"], "--method",
+                                red["method"], "-o", c.directory / "nominal.json"]], {"nominal": "nominal.json"})
+
+
+def _design(name, link, log) -> Stage:
+    des = link["design"]
+    inputs = {k: des[k] for k in ("w1", "w2") if des[k].endswith(".json")}
+    return _command(f"{name}/design", log, des, [f"{name}/reduce"],
+                    lambda c: [["design", _up(c, "reduce", "nominal"), "--w1", des["w1"], "--w2", des["w2"],
+                                "--max-iterations", des["max_iterations"], "--max-order", des["max_order"],
+                                "--reduce-rtol", des["reduce_rtol"], "--check", des["check"],
+                                "-o", c.directory / "controller.json"]], {"controller": "controller.json"},
+                    inputs=inputs)
+
+
+def _analysis_runs(filter_cutoff: float) -> list[tuple[list[str], str]]:
+    """The plain analysis and, with a filter cut-off, the one with the low-pass in the loop."""
+    runs = [([], "analysis.json")]
+    if filter_cutoff:
+        runs.append((["--filter", f"{filter_cutoff:g}"], "analysis-filter.json"))
+    return runs
+
+
+def _outputs(runs) -> dict[str, str]:
+    return {Path(file).stem: file for _, file in runs}
+
+
+def _analyze(name, link, log) -> Stage:
+    runs = _analysis_runs(link["analyze"]["filter"])
+    return _command(f"{name}/analyze", log, {"filter": link["analyze"]["filter"]}, [f"{name}/reduce", f"{name}/design"],
+                    lambda c: [["analyze", "--plant", _up(c, "reduce", "nominal"), "--controller",
+                                _up(c, "design", "controller"), *flags, "-o", c.directory / file]
+                               for flags, file in runs], _outputs(runs))
+
+
+def _export(name, link, log) -> Stage:
+    exp = {**link["export"], "dt": link["export"].get("dt", link.get("dt"))}
+    return _command(f"{name}/export", log, exp, [f"{name}/design"],
+                    lambda c: [["export", _up(c, "design", "controller"), "--dt", exp["dt"], "--format",
+                                exp["formats"], "--name", exp["name"],
+                                *(["--prewarp", exp["prewarp"]] if exp["prewarp"] else []),
+                                "-o", c.directory / "export"]], export_files(exp["formats"]))
+
+
+def export_files(formats: str) -> dict[str, str]:
     """The files `ilc export -o .../export --format FORMATS` writes (C comes as a source and a header)."""
     files = {"json": ["export.json"], "mat": ["export.mat"], "c": ["export.c", "export.h"]}
     chosen = [f.strip() for f in formats.split(",") if f.strip()]
-    return {Path(name).suffix[1:] if fmt != "json" else "export": name
-            for fmt in chosen for name in files.get(fmt, [])}
+    return {Path(file).suffix[1:] if fmt != "json" else "export": file for fmt in chosen for file in files[fmt]}
 
 
-def _thesis_analysis(config, log) -> Stage:
-    plant, controller = ilcdata.path("thesis-g2r.json"), ilcdata.path("thesis-controller.json")
-    filter_spec = f"{config['analyze']['filter']:g}"
-    return _command(
-        "thesis/analyze", log, config["analyze"], [],
-        lambda c: [["analyze", "--plant", plant, "--controller", controller, "--w1", "thesis", "--w2",
-                    "tau=0.01,r0=0.5,rinf=2", *flags, "-o", c.directory / name]
-                   for flags, name in (([], "analysis.json"), (["--filter", filter_spec], "analysis-filter.json"))],
-        {"analysis": "analysis.json", "analysis-filter": "analysis-filter.json"},
-        inputs={"plant": plant, "controller": controller})
-
-
-def _simulate_stage(config, link: int, log) -> Stage:
-    sim = config["simulate"]
-    g = f"link{link}"
-    runs = {name: (["--w1", spec], name == "thesis") for name, spec in sim["w1"].items() if spec}
-    if (sim["filter"] or sim["truth"]) and not sim["w1"]["thesis"]:
-        raise ConfigError("simulate.w1.thesis is empty, but the filter and truth runs use it; give it a W1 "
-                          "or set simulate.filter = \"\" and simulate.truth = false")
+def simulation_runs(link: dict[str, Any]) -> dict[str, list[str]]:
+    """Variant name -> the `ilc simulate` flags of that run (the report names them the same way)."""
+    sim = link["simulate"]
+    first = next(iter(sim["w1"].values()))
+    base = ["--w1", first] if first else []
+    runs = {name: (["--w1", spec] if spec else []) for name, spec in sim["w1"].items()}
     if sim["filter"]:
-        runs["filter"] = (["--w1", sim["w1"]["thesis"], "--filter", sim["filter"]], False)
-    truth = ilcdata.path(f"thesis-g{link}.json")  # the plant the bundled records were made with
-    if sim["truth"]:
-        runs["truth"] = (["--w1", sim["w1"]["thesis"], "--truth", truth], False)
-    unknown = set(runs) - set(TRIAL_VARIANTS)
-    if unknown:
-        raise ConfigError(f"simulate.w1: unknown variant(s) {sorted(unknown)}; the report knows {list(TRIAL_VARIANTS)}")
+        runs["filter"] = [*base, "--filter", sim["filter"]]
+    if sim["truth"] and link["truth"]:
+        runs["truth"] = [*base, "--truth", link["truth"]]
+    return runs
+
+
+def _simulate(name, link, log) -> Stage:
+    sim = {**link["simulate"], "dt": link["simulate"].get("dt", link.get("dt"))}
+    runs = simulation_runs(link)
+    first = next(iter(sim["w1"]))
     common = ["--delta", sim["delta"], "--iterations", sim["iterations"], "--amplitude", sim["amplitude"],
               "--omega", sim["omega"], "--duration", sim["duration"], "--dt", sim["dt"], "--seed", sim["seed"]]
+    inputs = {"truth": link["truth"]} if "truth" in runs else {}
+    inputs.update({f"w1-{k}": v for k, v in sim["w1"].items() if v.endswith(".json")})
 
     def commands(c):
         controller = _up(c, "design", "controller")
         return [["simulate", controller, *flags, *common,
-                 *(["--monte-carlo", sim["monte_carlo"]] if monte and sim["monte_carlo"] else []),
-                 "-o", c.directory / f"trials-{name}.json"] for name, (flags, monte) in runs.items()]
+                 *(["--monte-carlo", sim["monte_carlo"]] if variant == first and sim["monte_carlo"] else []),
+                 "-o", c.directory / f"trials-{variant}.json"] for variant, flags in runs.items()]
 
-    return _command(f"{g}/simulate", log, sim, [f"{g}/design"], commands,
-                    {name: f"trials-{name}.json" for name in runs}, inputs={"truth": truth} if sim["truth"] else None)
+    settings = {**sim, "runs": runs}
+    return _command(f"{name}/simulate", log, settings, [f"{name}/design"], commands,
+                    {variant: f"trials-{variant}.json" for variant in runs}, inputs=inputs)
+
+
+_LINK_STAGES = {"identify": _identify, "reduce": _reduce, "design": _design, "analyze": _analyze,
+                "export": _export, "simulate": _simulate}
+
+
+def _thesis_analysis(config, log) -> Stage:
+    plant, controller = ilcdata.path("thesis-g2r.json"), ilcdata.path("thesis-controller.json")
+    runs = _analysis_runs(config["analyze"]["filter"])
+    return _command(
+        "thesis/analyze", log, {"filter": config["analyze"]["filter"]}, [],
+        lambda c: [["analyze", "--plant", plant, "--controller", controller, "--w1", "thesis", "--w2",
+                    "tau=0.01,r0=0.5,rinf=2", *flags, "-o", c.directory / file] for flags, file in runs],
+        _outputs(runs), inputs={"plant": plant, "controller": controller})
+
+
+def _thesis_reference() -> Stage:
+    """The thesis's printed models as frequency responses, for the report's overlays."""
+    import numpy as np
+
+    files = {name: ilcdata.path(f"{name}.json") for name in THESIS_MODELS}
+
+    def action(context: StageContext):
+        omega = np.logspace(-2, 3.5, 600)
+        arrays = {"omega": omega, **{name: freqresp(ilcdata.load_model(name), omega)[:, 0, 0] for name in files}}
+        path = context.directory / "models.json"
+        write_artifact(path, "reference", {"models": {name: ilcdata.load_model(name) for name in files}},
+                       arrays=arrays, inputs=files)
+        return {"models": path}
+
+    return Stage("thesis/reference", action, inputs=files)
 
 
 def _adaptive_stage(config, log) -> Stage:
     ad = config["adaptive"]
     options = {"sgn": [], "filtered": ["--velocity", "filtered"],
                "sat": ["--sat", ad["sat"], "--noise", ad["noise"]], "sgn-noise": ["--noise", ad["noise"]]}
-    unknown = set(ad["variants"]) - set(ADAPTIVE_VARIANTS)
-    if unknown:
-        raise ConfigError(f"adaptive.variants: unknown {sorted(unknown)}; expected some of {list(ADAPTIVE_VARIANTS)}")
     return _command(
         "arm/adaptive", log, ad, [],
         lambda c: [["adaptive", "--iterations", ad["iterations"], "--seed", ad["seed"], *options[v],
@@ -160,7 +232,7 @@ def _adaptive_stage(config, log) -> Stage:
         {v: f"adaptive-{v}.json" for v in ad["variants"]})
 
 
-def _report_stage(runs) -> Stage:
+def _report_stage(runs, config) -> Stage:
     def action(context: StageContext):
         from reports.build import build_report
 
@@ -168,7 +240,9 @@ def _report_stage(runs) -> Stage:
         files = build_report(case_dir)
         return {"html": files.html, "pdf": files.pdf, "index": files.index}
 
-    return Stage("report", action, config={"stages": {r.name: r.key for r in runs}})
+    # the whole configuration: titles, link names and the reference are the report's text
+    settings = {"stages": {r.name: r.key for r in runs}, "config": {k: v for k, v in config.items() if k != "source"}}
+    return Stage("report", action, config=settings)
 
 
 def _command(name, log, config, needs, argv_lists, outputs, inputs=None) -> Stage:
@@ -203,7 +277,7 @@ def _write_pipeline(case_dir: Path, runs, config) -> None:
     for r in runs:
         stamp = json.loads((case_dir / r.name / ".stamp.json").read_text())
         stages.append({"name": r.name, "status": r.status, "seconds": r.seconds, "ran_seconds": stamp["seconds"],
-                       "key": r.key})
+                       "key": r.key, "outputs": list(r.outputs)})
     write_artifact(case_dir / "pipeline.json", "pipeline", {"stages": stages}, config=config)
 
 

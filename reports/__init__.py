@@ -1,8 +1,9 @@
 """Figures, HTML and PDF reports built from stage artifacts."""
 
-from .document import Document, Figure, Paragraph, Section, Table
+from .document import Document, Figure, Paragraph, Plot, Section, Table
 from .html import render_html, write_html
 from .pdf import PdfLayout, write_pdf
+from .render import Drawing, render_figure, render_figures
 
 __all__ = [
     "Document",
@@ -10,6 +11,10 @@ __all__ = [
     "Paragraph",
     "Table",
     "Figure",
+    "Plot",
+    "render_figures",
+    "render_figure",
+    "Drawing",
     "render_html",
     "write_html",
     "write_pdf",

@@ -1,25 +1,37 @@
-"""Assemble the report of a case directory and write it as HTML and PDF."""
+"""Assemble the report of a case directory and write it as HTML and PDF.
+
+The report follows the run: :data:`SECTIONS` is the ordered list of section builders, each a
+function ``(case) -> list[Section]`` that reads the artifacts of the stages this
+run configured (``reports.layout.Case``) and returns no section when its stages did not run.
+A new stage's section is one more builder here: it reads its artifacts through ``Case`` (add
+the artifact's file to ``layout._FILES``, or read ``case.outputs[stage]``), returns Sections of
+Paragraphs, Tables and Figures whose plots are :class:`~reports.document.Plot` jobs, and the
+HTML, the PDF, the contents and report.json follow.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 from ilcbase.artifacts import write_artifact
 from ilcbase.errors import ArtifactError
 
 from .adaptive import adaptive_section
+from .comparison import comparison_section
 from .design import design_section, export_section
 from .document import Document
 from .html import write_html
 from .identification import identification_section, reduction_section
 from .layout import Case
-from .learning import learning_section, monte_carlo_section
+from .learning import learning_section
 from .pdf import PdfLayout, write_pdf
 from .performance import performance_section
-from .summary import comparison_section, provenance_section
+from .render import render_figures
+from .summary import provenance_section, summary_section
 
-__all__ = ["ReportFiles", "build_document", "build_report"]
+__all__ = ["ReportFiles", "SECTIONS", "build_document", "build_report"]
 
 
 @dataclass(frozen=True)
@@ -33,46 +45,46 @@ class ReportFiles:
     index: Path
 
 
-def build_document(case_dir: str | Path) -> Document:
-    """The report of a case directory, following the thesis chapter by chapter.
+SECTIONS: tuple[Callable[[Case], list], ...] = (
+    summary_section, comparison_section, identification_section, reduction_section, design_section,
+    performance_section, export_section, learning_section, adaptive_section, provenance_section,
+)
 
-    Reads only the artifacts under ``case_dir`` (see :mod:`reports.layout`).
-    """
+
+def build_document(case_dir: str | Path) -> Document:
+    """The report of a case directory: what its run configured, from its artifacts alone."""
     case = Case(Path(case_dir))
     if not case.root.is_dir():
         raise ArtifactError(f"report: case directory '{case.root}' not found")
-    links = case.links()
-    if not links and case.document("pipeline") is None:
-        raise ArtifactError(f"report: '{case.root}' holds no stage artifacts (expected link<n>/..., see `ilc run`)")
-    sections = (
-        comparison_section(case, links),
-        identification_section(case, links),
-        reduction_section(case, links),
-        design_section(case, links),
-        performance_section(case, links),
-        export_section(case, links),
-        learning_section(case, "link2"),
-        monte_carlo_section(case, "link2"),
-        adaptive_section(case),
-        provenance_section(case),
-    )
-    return Document(
-        title="Robust and adaptive ILC: from closed-loop data to a checked controller",
-        subtitle=f"ilc-toolkit report of '{case.root.name}', following the thesis \"Iterative Learning Control for "
-                 "Robot Manipulators\" chapter by chapter (ch. 4 identification, ch. 5 robust ILC, ch. 6 adaptive ILC).",
-        sections=sections,
-    )
+    sections = tuple(section for builder in SECTIONS for section in builder(case))
+    return Document(title=_title(case), subtitle=_subtitle(case), sections=sections)
+
+
+def _title(case: Case) -> str:
+    return case.config["case"].get("title") or f"ilc-toolkit report of '{case.config['case']['name']}'"
+
+
+def _subtitle(case: Case) -> str:
+    text = (f"Case '{case.config['case']['name']}' ({case.config.get('source', '')}), directory '{case.root.name}': "
+            "closed-loop identification, model reduction, robust ILC design by mu-synthesis, export and simulation")
+    if case.thesis:
+        text += (", following the thesis \"Iterative Learning Control for Robot Manipulators\" chapter by chapter "
+                 "(ch. 4 identification, ch. 5 robust ILC, ch. 6 adaptive ILC)")
+    return text + "."
 
 
 def build_report(case_dir: str | Path, html: str | Path | None = None, pdf: str | Path | None = None) -> ReportFiles:
-    """Write ``report.html`` and ``report.pdf`` (default: in ``case_dir``)."""
+    """Write ``report.html`` and ``report.pdf`` (default: in ``case_dir``); each figure is drawn once."""
     case_dir = Path(case_dir)
     document = build_document(case_dir)
-    html_path = write_html(document, html or case_dir / "report.html")
-    layout = write_pdf(document, pdf or case_dir / "report.pdf")
+    svgs = render_figures(document)
+    html_path = write_html(document, html or case_dir / "report.html", svgs)
+    layout = write_pdf(document, pdf or case_dir / "report.pdf", svgs)
+    numbers = document.numbers()
     index = write_artifact(Path(html_path).with_name("report.json"), "report", {
         "html": Path(html_path).name, "pdf": layout.path.name, "pages": layout.pages,
         "sections": [{"title": s.title, "anchor": s.anchor, "pages": list(layout.section_pages[s.anchor]),
-                      "figures": [f.key for f in s.figures], "tables": [t.key for t in s.tables]}
+                      "figures": [f.key for f in s.figures], "tables": [t.key for t in s.tables],
+                      "numbers": {b.key: numbers[b.key] for b in (*s.figures, *s.tables)}}
                      for s in document.sections]})
     return ReportFiles(html_path, layout.path, layout, index)

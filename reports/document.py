@@ -3,17 +3,21 @@
 Builders turn artifacts into a :class:`Document`; renderers (:mod:`reports.html`,
 :mod:`reports.pdf`) turn a document into files. Keeping the two apart is what lets the HTML
 and the PDF carry the same content, and lets tests inspect a report without parsing it.
+
+A figure is a :class:`Plot`, a job (a builder of :mod:`reports.figures` and its arguments,
+all picklable), not a drawn figure: :func:`reports.render.render_figures` draws each job once,
+to SVG, and both renderers use that SVG, so the jobs can be drawn in other processes.
+Figures and tables are numbered through the whole report (Figure 7, Table 3), a form that
+cannot be mistaken for the thesis's chapter-numbered figures ("cf. thesis fig. 5.18").
 """
 
 from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
-from typing import Union
+from typing import Any, Callable, Mapping, Union
 
-from matplotlib.figure import Figure as MplFigure
-
-__all__ = ["Paragraph", "Table", "Figure", "Section", "Document", "slug"]
+__all__ = ["Paragraph", "Table", "Plot", "Figure", "Section", "Document", "slug"]
 
 
 def slug(text: str) -> str:
@@ -53,12 +57,28 @@ class Table:
                 raise ValueError(f"table '{self.caption}': row {number} has {len(row)} cells, header has {width}")
 
 
+@dataclass(frozen=True, eq=False)
+class Plot:
+    """A figure to draw: ``builder(*args, **kwargs)`` returns a matplotlib figure.
+
+    ``builder`` is a module-level function (e.g. :func:`reports.figures.bode_figure`) and the
+    arguments plain data, so a plot can be sent to another process and drawn there.
+    """
+
+    builder: Callable[..., Any]
+    args: tuple = ()
+    kwargs: Mapping[str, Any] = field(default_factory=dict)
+
+    def draw(self):
+        return self.builder(*self.args, **self.kwargs)
+
+
 @dataclass(frozen=True)
 class Figure:
-    """A matplotlib figure with its caption; ``key`` is its HTML id."""
+    """A plot with its caption; ``key`` is its HTML id and the name of its drawing."""
 
     caption: str
-    figure: MplFigure
+    plot: Plot
     key: str
 
 
@@ -101,3 +121,20 @@ class Document:
                 if key in seen:
                     raise ValueError(f"report '{self.title}': id '{key}' is used twice")
                 seen.add(key)
+        for section in self.sections:
+            for block in section.blocks:
+                if isinstance(block, (Figure, Table)) and not block.key:
+                    raise ValueError(f"report '{self.title}': {type(block).__name__.lower()} "
+                                     f"'{block.caption}' has no key")
+
+    @property
+    def figures(self) -> tuple[Figure, ...]:
+        return tuple(f for s in self.sections for f in s.figures)
+
+    def numbers(self) -> dict[str, int]:
+        """Figure and table numbers through the report, by key (figures and tables counted apart)."""
+        numbers: dict[str, int] = {}
+        for kind in (Figure, Table):
+            blocks = [b for s in self.sections for b in s.blocks if isinstance(b, kind)]
+            numbers.update({b.key: n for n, b in enumerate(blocks, 1)})
+        return numbers

@@ -2,7 +2,12 @@
 
 Nothing here evaluates a model: every curve arrives computed (the report layer never
 recomputes results). Figures are ``matplotlib.figure.Figure`` objects made without pyplot, so
-no global state or display backend is involved.
+no global state or display backend is involved, and every builder is a module-level function
+of plain data, so a :class:`~reports.document.Plot` of it can be drawn in another process.
+
+Readable at a glance: legends sit below the axes, outside the data; reference curves (the
+thesis's models, set-points, bounds) are dashed or grey; measured data are markers and a
+model's output is a line, with the residual in a panel of its own.
 """
 
 from __future__ import annotations
@@ -11,28 +16,49 @@ from typing import Mapping, Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
-__all__ = ["bode_figure", "magnitude_figure", "time_figure", "iteration_figure", "path_figure", "bar_figure"]
+__all__ = ["bode_figure", "magnitude_figure", "time_figure", "iteration_figure", "path_figure", "bar_figure",
+           "fit_figure", "REFERENCE_PREFIX"]
 
-_SIZE = (7.0, 3.6)
+_SIZE = (7.0, 3.8)
+# Curves whose label starts with this are references (the thesis's): dashed, drawn beneath.
+REFERENCE_PREFIX = "thesis"
+
+
+def _curve(omega, value):
+    """A response given on the figure's grid, or as its own (omega, response) pair."""
+    if isinstance(value, tuple):
+        return np.asarray(value[0]), np.asarray(value[1])
+    return np.asarray(omega), np.asarray(value)
+
+
+def _style(label: str) -> dict:
+    if label.startswith(REFERENCE_PREFIX):
+        return {"linestyle": "--", "linewidth": 1.3, "zorder": 1}
+    return {"linewidth": 1.2, "zorder": 2}
 
 
 def bode_figure(omega: np.ndarray, responses: Mapping[str, np.ndarray], title: str = "") -> Figure:
-    """Magnitude (dB) and phase (deg) against frequency for each labelled complex response."""
-    figure = Figure(figsize=(7.0, 5.4), layout="constrained")
+    """Magnitude (dB) and phase (deg) against frequency for each labelled complex response.
+
+    A response is an array on ``omega`` or an ``(omega, response)`` pair on its own grid.
+    """
+    figure = Figure(figsize=(7.0, 5.6), layout="constrained")
     mag, phase = figure.subplots(2, 1, sharex=True)
-    for label, response in responses.items():
-        response = np.asarray(response)
-        mag.semilogx(omega, 20 * np.log10(np.abs(response)), label=label)
-        phase.semilogx(omega, np.degrees(np.unwrap(np.angle(response))), label=label)
+    for label, value in responses.items():
+        w, response = _curve(omega, value)
+        mag.semilogx(w, 20 * np.log10(np.abs(response)), label=label, **_style(label))
+        phase.semilogx(w, np.degrees(np.unwrap(np.angle(response))), label=label, **_style(label))
     mag.set_ylabel("magnitude (dB)")
     phase.set_ylabel("phase (deg)")
     phase.set_xlabel("frequency (rad/s)")
-    mag.legend(fontsize=8)
     for ax in (mag, phase):
         ax.grid(True, which="both", alpha=0.3)
     if title:
         mag.set_title(title)
+    _log_labels(mag, phase)
+    _legend(figure, mag)
     return figure
 
 
@@ -41,41 +67,75 @@ def magnitude_figure(omega: np.ndarray, curves: Mapping[str, np.ndarray], *, yla
     """Real-valued curves against log frequency (e.g. |W1 S| + |W2 T|), with an optional bound line."""
     figure = Figure(figsize=_SIZE, layout="constrained")
     ax = figure.subplots()
-    for label, curve in curves.items():
-        ax.semilogx(omega, curve, label=label)
+    for label, value in curves.items():
+        w, curve = _curve(omega, value)
+        ax.semilogx(w, curve, label=label, **_style(label))
     if bound is not None:
-        ax.axhline(bound, color="k", linestyle="--", linewidth=0.8, label=f"bound {bound:g}")
+        ax.axhline(bound, color="k", linestyle=":", linewidth=0.9, label=f"bound {bound:g}")
     return _finish(figure, ax, "frequency (rad/s)", ylabel, title)
 
 
-def time_figure(t: np.ndarray, series: Mapping[str, np.ndarray], *, ylabel: str, title: str = "") -> Figure:
-    """Signals against time on one axis."""
+def time_figure(t: np.ndarray, series: Mapping[str, np.ndarray], *, ylabel: str, title: str = "",
+                reference: str | None = None) -> Figure:
+    """Signals against time on one axis; the series named ``reference`` is drawn dashed, in grey."""
     figure = Figure(figsize=_SIZE, layout="constrained")
     ax = figure.subplots()
     for label, values in series.items():
-        ax.plot(t, values, label=label, linewidth=1.0)
+        style = {"color": "0.45", "linestyle": "--", "linewidth": 1.0} if label == reference else {"linewidth": 1.0}
+        ax.plot(t, values, label=label, **style)
     return _finish(figure, ax, "time (s)", ylabel, title)
 
 
+def fit_figure(t: np.ndarray, setpoint: np.ndarray, measured: np.ndarray, model: np.ndarray, *,
+               ylabel: str, title: str = "") -> Figure:
+    """Measured output (markers) and model output (line) over the set-point, and their difference.
+
+    The residual panel is what makes a good fit readable: on the output's scale the two curves
+    coincide.
+    """
+    figure = Figure(figsize=(7.0, 5.0), layout="constrained")
+    top, bottom = figure.subplots(2, 1, sharex=True, height_ratios=(2.2, 1))
+    step = max(1, t.size // 400)
+    top.plot(t, setpoint, color="0.55", linestyle="--", linewidth=0.9, label="set-point r")
+    top.plot(t[::step], measured[::step], linestyle="none", marker="o", markersize=2.2, color="k",
+             label=f"measured y (every {step}th sample)" if step > 1 else "measured y")
+    top.plot(t, model, color="C1", linewidth=1.1, label="model output")
+    top.set_ylabel(ylabel)
+    bottom.plot(t, measured - model, color="C3", linewidth=0.8, label="measured - model")
+    bottom.axhline(0.0, color="k", linewidth=0.6)
+    bottom.set_ylabel("residual")
+    bottom.set_xlabel("time (s)")
+    for ax in (top, bottom):
+        ax.grid(True, alpha=0.3)
+    if title:
+        top.set_title(title)
+    _legend(figure, top, bottom)
+    return figure
+
+
 def iteration_figure(series: Mapping[str, Sequence[float]], *, ylabel: str, log: bool = True,
-                     title: str = "") -> Figure:
+                     title: str = "", legend: bool = True) -> Figure:
     """A norm (or other scalar) per iteration, iterations numbered from 1."""
     figure = Figure(figsize=_SIZE, layout="constrained")
     ax = figure.subplots()
+    many = len(series) > 8
     for label, values in series.items():
         values = np.asarray(values, dtype=float)
-        ax.plot(np.arange(1, values.size + 1), values, marker="o", markersize=3, label=label)
+        style = {"linewidth": 0.7, "alpha": 0.6} if many else {"marker": "o", "markersize": 3}
+        ax.plot(np.arange(1, values.size + 1), values, label=label, **style)
     if log:
         ax.set_yscale("log")
-    return _finish(figure, ax, "iteration", ylabel, title)
+    return _finish(figure, ax, "iteration", ylabel, title, legend=legend)
 
 
-def path_figure(paths: Mapping[str, tuple[np.ndarray, np.ndarray]], *, title: str = "") -> Figure:
+def path_figure(paths: Mapping[str, tuple[np.ndarray, np.ndarray]], *, title: str = "",
+                reference: str | None = None) -> Figure:
     """Planar paths (x, y) with equal axes, e.g. end-effector positions."""
-    figure = Figure(figsize=(5.0, 5.0), layout="constrained")
+    figure = Figure(figsize=(5.6, 5.6), layout="constrained")
     ax = figure.subplots()
     for label, (x, y) in paths.items():
-        ax.plot(x, y, label=label, linewidth=1.0)
+        style = {"color": "0.45", "linestyle": "--"} if label == reference else {}
+        ax.plot(x, y, label=label, linewidth=1.0, **style)
     ax.set_aspect("equal", adjustable="datalim")
     return _finish(figure, ax, "x (m)", "y (m)", title)
 
@@ -89,14 +149,60 @@ def bar_figure(labels: Sequence[str], values: Sequence[float], *, ylabel: str, t
     return _finish(figure, ax, None, ylabel, title, legend=False)
 
 
+_SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
+
+
+def _power_label(value: float, _position=None) -> str:
+    """A log-axis label as plain text, 10 with a superscript exponent (10⁻³) for powers of ten.
+
+    Plain text, not mathtext: matplotlib parses every mathtext label anew for each figure and
+    format, which made the report's log-frequency figures several times slower to save.
+    """
+    if value <= 0:
+        return ""
+    exponent = np.log10(value)
+    if abs(exponent - round(exponent)) > 1e-9:
+        return f"{value:g}"
+    exponent = int(round(exponent))
+    return {0: "1", 1: "10"}.get(exponent, "10" + str(exponent).translate(_SUPERSCRIPT))
+
+
+def _log_labels(*axes) -> None:
+    """Plain-text labels on log axes, minor ticks (and grid lines) at 2 and 5 of each decade only:
+    every tick is a handful of artists, and eight decades of the default nine minor ticks made a
+    Bode plot take seconds to save."""
+    for ax in axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if axis.get_scale() == "log":
+                axis.set_major_formatter(FuncFormatter(_power_label))
+                axis.set_minor_locator(LogLocator(base=10.0, subs=(2.0, 5.0)))
+                axis.set_minor_formatter(NullFormatter())
+
+
 def _finish(figure: Figure, ax, xlabel: str | None, ylabel: str, title: str, legend: bool = True) -> Figure:
-    """Labels, a light grid (minor lines too on log axes), the legend and the title."""
+    """Labels, a light grid (minor lines too on log axes), the legend below the axes, the title."""
+    _log_labels(ax)
     if xlabel:
         ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(True, which="both", alpha=0.3)
-    if legend:
-        ax.legend(fontsize=8)
     if title:
         ax.set_title(title)
+    if legend:
+        _legend(figure, ax)
     return figure
+
+
+def _legend(figure: Figure, *axes) -> None:
+    """One legend for the figure, below the axes (outside the data), entries in columns."""
+    handles, labels = [], []
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            if label not in labels:
+                handles.append(handle)
+                labels.append(label)
+    if not labels:
+        return
+    longest = max(len(label) for label in labels)
+    columns = max(1, min(len(labels), 3 if longest < 28 else 2 if longest < 45 else 1))
+    figure.legend(handles, labels, loc="outside lower center", ncols=columns, fontsize=8, frameon=False)

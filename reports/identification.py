@@ -2,82 +2,116 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from ilcbase.artifacts import decode_array, decode_system
 
-from .document import Figure, Paragraph, Section, Table
-from .figures import bode_figure, time_figure
+from .document import Figure, Paragraph, Plot, Section, Table
+from .figures import bode_figure, fit_figure
 from .layout import Case
 from .thesis_numbers import BEST_FIT, REDUCED_MODELS
 
-__all__ = ["identification_section", "reduction_section", "polynomial"]
+__all__ = ["identification_section", "reduction_section", "polynomial", "thesis_response"]
 
 
-def identification_section(case: Case, links: list[int]) -> Section:
-    """Tables 4.1/4.2 and figs. 4.4/4.5 for each identified link."""
+def identification_section(case: Case) -> list[Section]:
+    """The order table and the validation outputs (cf. Tables 4.1/4.2, figs. 4.4/4.5) per link."""
+    links = case.linked("identify")
+    if not links:
+        return []
     blocks = [Paragraph(
-        "Closed-loop ARX models T(z) of every order are fitted to the square-wave record; each is turned into "
-        "a plant by the indirect method (4.1) and scored by set-point following on the varying-square record "
-        "(fit (4.3)). The order with the best validation fit is selected.")]
-    for link in links:
-        plant = case.artifact(f"link{link}", "plant")
+        "Closed-loop ARX models T(z) of every order are fitted to each link's estimation record; each is turned "
+        "into a plant by the indirect method (4.1) with the controller the rig ran, and scored by set-point "
+        "following on the validation record (fit (4.3)). The order with the best validation fit is selected.")]
+    for name in links:
+        plant = case.artifact(name, "plant")
         if plant is None:
-            blocks.append(Paragraph(f"Link {link}: the identification stage has not run."))
             continue
-        p = plant.payload
-        thesis_fit, thesis_order, table_name = BEST_FIT[link]
+        p, link = plant.payload, case.link(name)
+        thesis = _thesis_link(case, name)
         rows = tuple((str(r["order"]), _pct(r["estimation_fit"]), _pct(r["validation_fit"]), str(r["plant_order"]),
                       "yes" if r["stable"] else "no") for r in p["table"])
-        blocks.append(Table(f"Link {link}: closed-loop identification (cf. thesis {table_name}; records "
-                            f"{p['records']['estimation']} / {p['records']['validation']})",
+        records = f"records {Path(link['estimation']).name} (estimation) and {Path(link['validation']).name} (validation)"
+        cf = f"; cf. thesis {BEST_FIT[thesis][2]}" if thesis else ""
+        blocks.append(Table(f"{name}: closed-loop identification on {records}{cf}",
                             ("order", "estimation fit %", "validation fit %", "plant states", "stable"), rows,
-                            key=f"orders-link{link}"))
+                            key=f"orders-{name}"))
         sel = p["selection"]
-        blocks.append(Paragraph(
-            f"Link {link}: selected order {sel['order']}, validation fit {sel['validation_fit']:.4f} % "
-            f"(thesis: order {thesis_order}, {thesis_fit} % on its rig's square-wave record)."))
+        text = (f"{name}: controller during the experiments {_controller_text(p.get('controller'))}; selected "
+                f"order {sel['order']}, validation fit {sel['validation_fit']:.4f} %.")
+        if thesis:
+            fit, order, _ = BEST_FIT[thesis]
+            text += f" The thesis: order {order}, {fit} % on its rig's square-wave record."
+        blocks.append(Paragraph(text))
         v = p["validation"]
         t = np.arange(len(v["y"])) * v["dt"]
+        cf = f" (cf. thesis fig. 4.{3 + thesis})" if thesis else ""
         blocks.append(Figure(
-            f"Link {link}: measured and model outputs on the validation record (cf. thesis fig. 4.{3 + link})",
-            time_figure(t, {"set-point r": v["r"], "measured y": v["y"], "model": v["yhat"]}, ylabel="position (deg)"),
-            key=f"fig-outputs-link{link}"))
-    return Section("System identification", tuple(blocks), key="identification")
+            f"{name}: measured and model output on the validation record {Path(link['validation']).name}, and "
+            f"their difference{cf}",
+            Plot(fit_figure, (t, np.asarray(v["r"]), np.asarray(v["y"]), np.asarray(v["yhat"])),
+                 {"ylabel": "position (deg)"}), key=f"fig-outputs-{name}"))
+    return [Section("System identification", tuple(blocks), key="identification")]
 
 
-def reduction_section(case: Case, links: list[int]) -> Section:
-    """Figs. 4.6-4.9 and the reduced models beside (4.10), (4.11)."""
+def reduction_section(case: Case) -> list[Section]:
+    """Identified and reduced plants (cf. figs. 4.6-4.9), the reduced models (cf. (4.10), (4.11))."""
+    links = [n for n in case.linked("reduce") if case.artifact(n, "nominal") is not None]
+    if not links:
+        return []
+    orders = sorted({case.artifact(n, "nominal").payload["order"] for n in links})
     blocks = [Paragraph(
-        "The identified plant is reduced to order 3 by balanced singular perturbation (4.9), which keeps the "
-        "DC gain; the a-priori bound is twice the sum of the discarded Hankel singular values.")]
-    for link in links:
-        nominal = case.artifact(f"link{link}", "nominal")
-        if nominal is None:
-            blocks.append(Paragraph(f"Link {link}: the reduction stage has not run."))
-            continue
+        f"The identified plant is reduced to order {', '.join(map(str, orders))} by balanced singular perturbation "
+        "(4.9), which keeps the DC gain (or by balanced truncation where configured); the a-priori bound is twice "
+        "the sum of the discarded Hankel singular values.")]
+    reference = case.artifact("thesis", "reference")
+    for name in links:
+        nominal = case.artifact(name, "nominal")
         p, arrays = nominal.payload, nominal.arrays
         tf = decode_system(p["tf"])
         num, den = np.asarray(tf.num[0][0], float), np.asarray(tf.den[0][0], float)
-        t_num, t_den, eq = REDUCED_MODELS[link]
+        rows = [("this run", polynomial(num), polynomial(den), f"{_real(p['dc_reduced']):.5g}")]
+        thesis = _thesis_link(case, name)
+        if thesis:
+            t_num, t_den, eq = REDUCED_MODELS[thesis]
+            rows.append((f"thesis {eq}", polynomial(t_num), polynomial(t_den), f"{t_num[-1] / t_den[-1]:.5g}"))
+        blocks.append(Table(f"{name}: order-{p['order']} {p['method'].upper()} model Gn",
+                            ("", "numerator", "denominator", "DC gain"), tuple(rows), key=f"reduced-{name}"))
         hsv = decode_array(p["hsv"]) if isinstance(p["hsv"], dict) else np.asarray(p["hsv"])
-        dc_full = _real(p["dc_full"])
-        blocks.append(Table(
-            f"Link {link}: order-{p['order']} {p['method'].upper()} model (ours) beside thesis {eq}",
-            ("", "numerator", "denominator", "DC gain"),
-            (("this run", polynomial(num), polynomial(den), f"{_real(p['dc_reduced']):.5g}"),
-             ("thesis", polynomial(t_num), polynomial(t_den), f"{t_num[-1] / t_den[-1]:.5g}")),
-            key=f"reduced-link{link}"))
         blocks.append(Paragraph(
-            f"Link {link}: identified plant of {hsv.size} states, DC gain {dc_full:.5g}; Hankel singular values "
-            f"{', '.join(f'{h:.3g}' for h in hsv[:6])}{', ...' if hsv.size > 6 else ''}; a-priori error bound "
-            f"{p['bound']:.3g}, measured H-infinity error {p['error']:.3g} at {p['error_frequency']:.4g} rad/s."))
-        blocks.append(Figure(
-            f"Link {link}: identified and BSPA-reduced plant (cf. thesis figs. 4.{4 + 2 * link} and 4.{5 + 2 * link})",
-            bode_figure(arrays["omega"], {"identified G": arrays["full"][:, 0, 0],
-                                          f"reduced, order {p['order']}": arrays["reduced"][:, 0, 0]}),
-            key=f"fig-bode-link{link}"))
-    return Section("Model reduction", tuple(blocks), key="reduction")
+            f"{name}: identified plant of {hsv.size} states, DC gain {_real(p['dc_full']):.5g}; Hankel singular "
+            f"values {', '.join(f'{h:.3g}' for h in hsv[:6])}{', ...' if hsv.size > 6 else ''}; a-priori error "
+            f"bound {p['bound']:.3g}, measured H-infinity error {p['error']:.3g} at {p['error_frequency']:.4g} rad/s."))
+        curves = {"identified G": arrays["full"][:, 0, 0], f"reduced Gn, order {p['order']}": arrays["reduced"][:, 0, 0]}
+        cf = ""
+        if thesis and reference is not None:
+            curves[f"thesis (4.{3 + thesis}), identified"] = thesis_response(reference, f"thesis-g{thesis}")
+            curves[f"thesis {REDUCED_MODELS[thesis][2][4:]}, reduced"] = thesis_response(reference, f"thesis-g{thesis}r")
+            cf = f" (cf. thesis figs. 4.{4 + 2 * thesis} and 4.{5 + 2 * thesis})"
+        blocks.append(Figure(f"{name}: identified and reduced plant{cf}",
+                             Plot(bode_figure, (arrays["omega"], curves)), key=f"fig-bode-{name}"))
+    return [Section("Model reduction", tuple(blocks), key="reduction")]
+
+
+def thesis_response(reference, model: str) -> tuple[np.ndarray, np.ndarray]:
+    """(omega, response) of a thesis model from the run's ``thesis/reference`` artifact."""
+    return reference.arrays["omega"], reference.arrays[model]
+
+
+def _thesis_link(case: Case, name: str) -> int:
+    """The thesis link (1, 2) a link reproduces, in the thesis case; 0 otherwise."""
+    return int(case.link(name).get("thesis_link", 0)) if case.thesis else 0
+
+
+def _controller_text(controller) -> str:
+    if not controller:
+        return "as in the records"
+    if controller.get("type") == "pd":
+        return (f"PD (4.2) with Kp = {controller['kp']:g}, Kd = {controller['kd']:g}, fc = {controller['fc']:g} rad/s, "
+                f"{controller.get('discretization', 'tustin')} at the rig's sample time")
+    return ", ".join(f"{k} = {v}" for k, v in controller.items())
 
 
 def polynomial(coefficients) -> str:

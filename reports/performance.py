@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from .document import Figure, Paragraph, Section, Table
+from .document import Figure, Paragraph, Plot, Section, Table
 from .figures import magnitude_figure
 from .layout import Case
+from .thesis_numbers import RP_PEAK, RP_PEAK_FILTER
 
 __all__ = ["performance_section", "analysis_summary"]
 
@@ -16,16 +17,31 @@ def analysis_summary(artifact) -> dict:
             "violations": [tuple(band) for band in p["violations"]], "holds": p["holds"]}
 
 
-def performance_section(case: Case, links: list[int]) -> Section:
+def _controllers(case: Case) -> list[tuple[str, str, float]]:
+    """(group, label, filter cut-off) of every analyzed controller of the run."""
+    found = [(name, f"{name}, this run's controller", case.link(name)["analyze"]["filter"])
+             for name in case.linked("analyze")]
+    if case.ran("thesis", "analyze"):
+        found.append(("thesis", "thesis controller on (4.11)", case.config["analyze"]["filter"]))
+    return found
+
+
+def performance_section(case: Case) -> list[Section]:
     """|W1 S| + |W2 T| and mu(M1) against frequency, without and with the implementation filter."""
-    blocks = [Paragraph(
-        "The robust performance condition (5.1) asks || |W1 S| + |W2 T| ||_inf < 1. It is computed twice: "
-        "directly, and as the structured singular value of M1 (5.5) over the blocks (Delta, performance); for "
-        "this rank-one structure the two agree exactly, and the table gives their largest difference. The "
-        "thesis controller on (4.11) is recomputed beside ours.")]
+    controllers = _controllers(case)
+    if not controllers:
+        return []
+    text = ("The robust performance condition (5.1) asks || |W1 S| + |W2 T| ||_inf < 1. It is computed twice: "
+            "directly, and as the structured singular value of M1 (5.5) over the blocks (Delta, performance); for "
+            "this rank-one structure the two agree exactly, and the table gives their largest difference.")
+    if any(cutoff for _, _, cutoff in controllers):
+        text += " Where a filter cut-off is configured, the loop is analyzed again with c/(s + c) in series with C (sec. 5.6)."
+    if case.ran("thesis", "analyze"):
+        text += " The thesis controller on (4.11) is recomputed beside this run's."
+    blocks = [Paragraph(text)]
     rows = []
-    for group, label in [(f"link{n}", f"link {n}, this run's controller") for n in links] + [("thesis", "thesis controller on (4.11)")]:
-        for what, filtered in (("analysis", "no"), ("analysis-filter", "10 rad/s")):
+    for group, label, cutoff in controllers:
+        for what, filtered in (("analysis", "none"), ("analysis-filter", f"{cutoff:g} rad/s")):
             artifact = case.artifact(group, what)
             if artifact is None:
                 continue
@@ -33,20 +49,23 @@ def performance_section(case: Case, links: list[int]) -> Section:
             bands = ", ".join(f"{lo:.3g}-{hi:.3g}" for lo, hi in s["violations"]) or "none"
             rows.append((label, filtered, f"{s['peak']:.4f}", f"{s['frequency']:.3g}", f"{s['mu']:.4f}",
                          f"{s['agreement']:.1e}", bands))
-    if rows:
-        blocks.append(Table("Robust performance peaks (thesis: 0.6312 without, 1.0781 with the filter)",
-                            ("controller", "filter", "peak", "at rad/s", "mu(M1) peak", "|difference|",
-                             "bands > 1 (rad/s)"), tuple(rows), key="rp-peaks"))
+    caption = "Robust performance peaks"
+    if case.thesis:
+        caption += f" (thesis: {RP_PEAK[0]} without, {RP_PEAK_FILTER[0]} with the filter)"
+    blocks.append(Table(caption, ("controller", "filter", "peak", "at rad/s", "mu(M1) peak", "|difference|",
+                                  "bands > 1 (rad/s)"), tuple(rows), key="rp-peaks"))
     for what, fig in (("analysis", "5.18"), ("analysis-filter", "5.19")):
-        curves = {}
-        for group, label in [(f"link{n}", f"link {n}, this run") for n in links] + [("thesis", "thesis controller")]:
+        curves, omega = {}, None
+        for group, label, _ in controllers:
             artifact = case.artifact(group, what)
             if artifact is not None:
-                curves[f"{label}: |W1 S| + |W2 T|"] = artifact.arrays["direct"]
+                name = "thesis controller" if group == "thesis" else f"{group}, this run"
+                curves[f"{name}: |W1 S| + |W2 T|"] = artifact.arrays["direct"]
                 omega = artifact.arrays["omega"]
         if curves:
-            caption = ("Robust performance against frequency" + (" with the 10 rad/s filter" if "filter" in what else "")
-                       + f" (cf. thesis fig. {fig})")
-            blocks.append(Figure(caption, magnitude_figure(omega, curves, ylabel="|W1 S| + |W2 T|", bound=1.0),
-                                 key=f"fig-rp-{what}"))
-    return Section("Robust performance", tuple(blocks), key="robust-performance")
+            caption = "Robust performance against frequency" + (" with the filter in the loop" if "filter" in what else "")
+            if case.thesis:
+                caption += f" (cf. thesis fig. {fig})"
+            blocks.append(Figure(caption, Plot(magnitude_figure, (omega, curves), {"ylabel": "|W1 S| + |W2 T|",
+                                                                                   "bound": 1.0}), key=f"fig-rp-{what}"))
+    return [Section("Robust performance", tuple(blocks), key="robust-performance")]

@@ -1,133 +1,111 @@
-"""The "thesis vs this run" table and the provenance section."""
+"""The report's opening summary (what ran, on which records, with what result) and its provenance."""
 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 
-from ilcbase.artifacts import decode_system
-
+from .comparison import comparison_rows
 from .document import Paragraph, Section, Table
-from .identification import polynomial
-from .layout import TRIAL_VARIANTS, Case
-from .performance import analysis_summary
-from .thesis_numbers import (BEST_FIT, CONTROLLER_ORDER, REDUCED_DC_GAIN, REDUCED_MODELS, RP_PEAK,
-                             RP_PEAK_FILTER, RP_VIOLATION_BAND)
+from .layout import Case
+from .learning import reference_text, trial_caption
 
-__all__ = ["comparison_rows", "comparison_section", "provenance_section"]
+__all__ = ["summary_section", "provenance_section"]
 
 
-def comparison_rows(case: Case, links: list[int]) -> list[tuple[str, str, str, str]]:
-    """(quantity, where in the thesis, thesis value, this run's value), from the artifacts only."""
-    rows = []
-    for link in links:
-        group = f"link{link}"
-        plant = case.artifact(group, "plant")
-        fit, order, table = BEST_FIT[link]
-        if plant is not None:
-            sel = plant.payload["selection"]
-            rows.append((f"link {link}: best fit %", table, f"{fit} (order {order})",
-                         f"{sel['validation_fit']:.4f} (order {sel['order']}, validation)"))
-        nominal = case.artifact(group, "nominal")
-        num, den, eq = REDUCED_MODELS[link]
-        if nominal is not None:
-            tf = decode_system(nominal.payload["tf"])
-            rows.append((f"link {link}: reduced model", eq, f"({polynomial(num)}) / ({polynomial(den)})",
-                         f"({polynomial(tf.num[0][0])}) / ({polynomial(tf.den[0][0])})"))
-            rows.append((f"link {link}: reduced model DC gain", eq, f"{REDUCED_DC_GAIN[link]:.5g}",
-                         f"{float(np.real(tf.dcgain())):.5g}"))
-        controller = case.artifact(group, "controller")
-        if controller is not None:
-            p = controller.payload
-            rows.append((f"link {link}: robust performance peak, designed controller", RP_PEAK[2],
-                         f"{RP_PEAK[0]} (link 2)", f"{p['mu_peak']:.5f} (order {p['order']}; full order "
-                         f"{p['full_order']}: {p['mu_peak_full']:.5f})"))
-            rows.append((f"link {link}: controller order after reduction", CONTROLLER_ORDER[1],
-                         f"{CONTROLLER_ORDER[0]} (link 2)", str(p["order"])))
-        filtered = case.artifact(group, "analysis-filter")
-        if filtered is not None:
-            s = analysis_summary(filtered)
-            rows.append((f"link {link}: peak with the 10 rad/s filter", RP_PEAK_FILTER[1], f"{RP_PEAK_FILTER[0]} (link 2)",
-                         f"{s['peak']:.5f}"))
-    rows += _thesis_controller_rows(case)
-    rows += _learning_rows(case)
-    return rows
-
-
-def _thesis_controller_rows(case: Case) -> list[tuple[str, str, str, str]]:
-    rows = []
-    plain, filtered = case.artifact("thesis", "analysis"), case.artifact("thesis", "analysis-filter")
-    if plain is not None:
-        s = analysis_summary(plain)
-        rows.append(("thesis controller on (4.11): peak", RP_PEAK[2], f"{RP_PEAK[0]} at about {RP_PEAK[1]} rad/s",
-                     f"{s['peak']:.5f} at {s['frequency']:.3g} rad/s (mu: {s['mu']:.5f})"))
-    if filtered is not None:
-        s = analysis_summary(filtered)
-        lo, hi = RP_VIOLATION_BAND[0]
-        bands = ", ".join(f"{a:.3g}-{b:.3g}" for a, b in s["violations"]) or "none"
-        rows.append(("thesis controller with the filter: peak", RP_PEAK_FILTER[1], f"{RP_PEAK_FILTER[0]}",
-                     f"{s['peak']:.5f} at {s['frequency']:.3g} rad/s"))
-        rows.append(("... violated between (rad/s)", RP_VIOLATION_BAND[1], f"about {lo:g}-{hi:g}", bands))
-    return rows
-
-
-def _learning_rows(case: Case) -> list[tuple[str, str, str, str]]:
-    rows = []
-    claims = {"thesis": "agrees with (5.2)", "unity": "converges to zero", "high": "converges to a higher non-zero value",
-              "filter": "converges on the rig (figs. 5.15, 5.16)", "truth": "not simulated in the thesis"}
-    for name, claim in claims.items():
-        artifact = case.trials("link2", name)
-        if artifact is None:
-            continue
-        t = artifact.payload["trials"]
-        limit = "" if t.get("limit_rms") is None else f", limit (5.2) {t['limit_rms']:.4g}"
-        best = int(np.argmin(t["rms"]))
-        lowest = "" if best == len(t["rms"]) - 1 else f" (lowest {t['rms'][best]:.4g} at trial {best + 1})"
-        rows.append((f"robust ILC, {TRIAL_VARIANTS[name]}: RMS error", "sec. 5.5", claim,
-                     f"{t['rms'][0]:.4g} -> {t['rms'][-1]:.4g} after {len(t['rms'])} trials{lowest}{limit}"))
-    for name in ("sgn", "filtered"):
-        artifact = case.adaptive(name)
-        if artifact is not None:
-            rms = np.asarray(artifact.payload["adaptive"]["rms"])
-            rows.append((f"adaptive ILC ({name}): RMS error, last / first trial", "sec. 6.2, fig. 6.3", "decreases",
-                         f"link 1 {100 * rms[-1, 0] / rms[0, 0]:.1f} %, link 2 {100 * rms[-1, 1] / rms[0, 1]:.1f} %"))
-    return rows
-
-
-def comparison_section(case: Case, links: list[int]) -> Section:
-    rows = comparison_rows(case, links)
-    return Section("Thesis vs this run", (
-        Paragraph("Each number the thesis reports, beside the value of this run (read from the run's artifacts). "
-                  "The thesis identified its models on the physical rig; this run's records come from the virtual "
-                  "rig with the thesis's identified plants (4.4), (4.5) as truth."),
-        Table("Thesis vs this run", ("quantity", "thesis", "thesis value", "this run"), tuple(rows), key="thesis-vs-run-table"),
-    ), key="thesis-vs-run")
-
-
-def provenance_section(case: Case) -> Section:
-    """Package versions, configuration, input data hashes and run time per stage."""
+def summary_section(case: Case) -> list[Section]:
+    """Links, records, stages, the headline result of each stage, and the thesis rows that differ."""
+    links, comparison = case.links(), comparison_rows(case)
     blocks = []
+    if links:
+        blocks.append(Paragraph(
+            f"Case '{case.config['case']['name']}': {len(links)} link{'s' if len(links) > 1 else ''} "
+            f"({', '.join(links)}). Each link's stages ran on its own records with the controller the rig ran; "
+            "the tables below say which."))
+        rows = tuple((name, Path(case.link(name)["estimation"]).name or "-", Path(case.link(name)["validation"]).name or "-",
+                      _controller(case.link(name)), _dt(case.link(name)), ", ".join(_stages(case, name)))
+                     for name in links)
+        blocks.append(Table("Links of the case", ("link", "estimation record", "validation record",
+                                                  "controller during the experiments", "sample time", "stages"),
+                            rows, key="summary-links"))
+        blocks.append(Table("Results per link", ("link", "identification", "nominal model", "design", "simulation"),
+                            tuple(_results(case, name) for name in links), key="summary-results"))
+    if case.ran("arm", "adaptive"):
+        blocks.append(Paragraph("Adaptive ILC (ch. 6) on the bundled 2-DOF arm model: variants "
+                                + ", ".join(case.outputs["arm/adaptive"]) + "."))
+    if comparison:
+        differ = [r for r in comparison if not r.match]
+        blocks.append(Paragraph(
+            f"Against the thesis's numbers: {len(comparison) - len(differ)} of {len(comparison)} rows match within their "
+            "tolerances (section 'Thesis vs this run')" + ("." if not differ else "; these differ: "
+                                                             + "; ".join(r.quantity for r in differ) + ".")))
+    return [Section("Summary", tuple(blocks), key="summary")] if blocks else []
+
+
+def _stages(case: Case, name: str) -> list[str]:
+    return [stage.split("/")[1] for stage in case.outputs if stage.startswith(f"{name}/")]
+
+
+def _controller(link) -> str:
+    text = link.get("controller") or "from the records' sidecar"
+    if text.endswith((".json", ".mat")):
+        text = Path(text).name
+    return f"{text} ({link['discretization']})"
+
+
+def _dt(link) -> str:
+    return f"{1000 * link['dt']:g} ms" if link.get("dt") else "-"
+
+
+def _results(case: Case, name: str) -> tuple[str, ...]:
+    cells = []
+    plant = case.artifact(name, "plant")
+    cells.append("-" if plant is None else
+                 f"order {plant.payload['selection']['order']}, validation fit {plant.payload['selection']['validation_fit']:.2f} %")
+    nominal = case.artifact(name, "nominal")
+    cells.append("-" if nominal is None else f"order {nominal.payload['order']}, DC gain "
+                 f"{float(np.real(np.ravel(_array(nominal.payload['dc_reduced']))[0])):.4g}")
+    controller = case.artifact(name, "controller")
+    cells.append("-" if controller is None else
+                 f"mu {controller.payload['mu_peak']:.4f} at order {controller.payload['order']} "
+                 f"({'robust performance achieved' if controller.payload['rp_achieved'] else 'NOT achieved'})")
+    variants = case.variants(name)
+    trials = case.trials(name, variants[0]) if variants else None
+    if trials is None:
+        cells.append("-")
+    else:
+        rms = trials.payload["trials"]["rms"]
+        cells.append(f"{reference_text(case.link(name)['simulate'])}, {trial_caption(case, name, variants[0])}: "
+                     f"RMS {rms[0]:.4g} -> {rms[-1]:.4g} deg in {len(rms)} trials")
+    return (name, *cells)
+
+
+def _array(value):
+    from ilcbase.artifacts import decode_array
+
+    return decode_array(value) if isinstance(value, dict) else np.asarray(value)
+
+
+def provenance_section(case: Case) -> list[Section]:
+    """Package versions, configuration, input data hashes and run time per stage."""
     pipeline = case.document("pipeline")
-    if pipeline is not None:
-        stages = pipeline.payload["stages"]
-        blocks.append(Table("Run time per stage (when the stage last ran; 'cached' stages were not rerun)",
-                            ("stage", "status", "seconds"),
-                            tuple((s["name"], s["status"], f"{s['ran_seconds']:.2f}") for s in stages), key="stage-times"))
-        versions = pipeline.provenance.get("versions", {})
-        blocks.append(Table("Package versions", ("package", "version"), tuple(sorted(versions.items())),
-                            key="versions"))
+    stages = pipeline.payload["stages"]
+    blocks = [Table("Run time per stage (when the stage last ran; 'cached' stages were not rerun)",
+                    ("stage", "status", "seconds"),
+                    tuple((s["name"], s["status"], f"{s['ran_seconds']:.2f}") for s in stages), key="stage-times"),
+              Table("Package versions", ("package", "version"),
+                    tuple(sorted(pipeline.provenance.get("versions", {}).items())), key="versions")]
     inputs = {}
-    for link in case.links():
-        plant = case.artifact(f"link{link}", "plant")
+    for name in case.linked("identify"):
+        plant = case.artifact(name, "plant")
         if plant is not None:
-            for name, record in plant.provenance.get("inputs", {}).items():
-                inputs[record["path"].rsplit("/", 1)[-1]] = record["sha256"]
+            for record in plant.provenance.get("inputs", {}).values():
+                inputs[Path(record["path"]).name] = record["sha256"]
     if inputs:
-        blocks.append(Table("Input data (SHA-256)", ("file", "sha256"), tuple(sorted(inputs.items())), key="inputs"))
-    config = case.document("config")
-    if config is not None:
-        blocks.append(Paragraph("Configuration of the run: " + json.dumps(config.payload, sort_keys=True)))
-    if not blocks:
-        blocks.append(Paragraph("No pipeline record in this directory."))
-    return Section("Provenance", tuple(blocks), key="provenance")
+        blocks.append(Table("Input records (SHA-256)", ("file", "sha256"), tuple(sorted(inputs.items())), key="inputs"))
+    config = {k: v for k, v in case.config.items() if k != "source"}
+    blocks.append(Paragraph(f"Configuration of the run ({case.config.get('source', 'unknown source')}): "
+                            + json.dumps(config, sort_keys=True)))
+    return [Section("Provenance", tuple(blocks), key="provenance")]
