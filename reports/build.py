@@ -85,6 +85,7 @@ def build_report(case_dir: str | Path, html: str | Path | None = None, pdf: str 
         "html": Path(html_path).name, "pdf": layout.path.name, "pages": layout.pages,
         "sections": [{"title": s.title, "anchor": s.anchor, "pages": list(layout.section_pages[s.anchor]),
                       "figures": [f.key for f in s.figures], "tables": [t.key for t in s.tables],
+                      "figure_pages": {f.key: layout.figure_pages[f.key] for f in s.figures},
                       "numbers": {b.key: numbers[b.key] for b in (*s.figures, *s.tables)}}
                      for s in document.sections]})
     return ReportFiles(html_path, layout.path, layout, index)

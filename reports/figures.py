@@ -26,11 +26,25 @@ _SIZE = (7.0, 3.8)
 REFERENCE_PREFIX = "thesis"
 
 
+_POINTS = 1200
+
+
+def _thin(x, y):
+    """At most about 1,200 points of a curve: a 7-inch figure shows no more, and drawing every
+    sample of a 5,000-sample trial in two formats was most of the report's time."""
+    x, y = np.asarray(x), np.asarray(y)
+    step = max(1, int(np.ceil(x.size / _POINTS)))
+    if step == 1:
+        return x, y
+    keep = np.r_[np.arange(0, x.size, step), x.size - 1] if (x.size - 1) % step else np.arange(0, x.size, step)
+    return x[keep], y[keep]
+
+
 def _curve(omega, value):
-    """A response given on the figure's grid, or as its own (omega, response) pair."""
+    """A response given on the figure's grid, or as its own (omega, response) pair, thinned."""
     if isinstance(value, tuple):
-        return np.asarray(value[0]), np.asarray(value[1])
-    return np.asarray(omega), np.asarray(value)
+        return _thin(value[0], value[1])
+    return _thin(omega, value)
 
 
 def _style(label: str) -> dict:
@@ -47,9 +61,11 @@ def bode_figure(omega: np.ndarray, responses: Mapping[str, np.ndarray], title: s
     figure = Figure(figsize=(7.0, 5.6), layout="constrained")
     mag, phase = figure.subplots(2, 1, sharex=True)
     for label, value in responses.items():
-        w, response = _curve(omega, value)
-        mag.semilogx(w, 20 * np.log10(np.abs(response)), label=label, **_style(label))
-        phase.semilogx(w, np.degrees(np.unwrap(np.angle(response))), label=label, **_style(label))
+        w, response = (value if isinstance(value, tuple) else (omega, value))
+        response = np.asarray(response)
+        mag.semilogx(*_thin(w, 20 * np.log10(np.abs(response))), label=label, **_style(label))
+        # unwrapped on every point, then thinned: gaps between kept points may exceed pi
+        phase.semilogx(*_thin(w, np.degrees(np.unwrap(np.angle(response)))), label=label, **_style(label))
     mag.set_ylabel("magnitude (dB)")
     phase.set_ylabel("phase (deg)")
     phase.set_xlabel("frequency (rad/s)")
@@ -82,7 +98,7 @@ def time_figure(t: np.ndarray, series: Mapping[str, np.ndarray], *, ylabel: str,
     ax = figure.subplots()
     for label, values in series.items():
         style = {"color": "0.45", "linestyle": "--", "linewidth": 1.0} if label == reference else {"linewidth": 1.0}
-        ax.plot(t, values, label=label, **style)
+        ax.plot(*_thin(t, values), label=label, **style)
     return _finish(figure, ax, "time (s)", ylabel, title)
 
 
@@ -96,12 +112,12 @@ def fit_figure(t: np.ndarray, setpoint: np.ndarray, measured: np.ndarray, model:
     figure = Figure(figsize=(7.0, 5.0), layout="constrained")
     top, bottom = figure.subplots(2, 1, sharex=True, height_ratios=(2.2, 1))
     step = max(1, t.size // 400)
-    top.plot(t, setpoint, color="0.55", linestyle="--", linewidth=0.9, label="set-point r")
+    top.plot(*_thin(t, setpoint), color="0.55", linestyle="--", linewidth=0.9, label="set-point r")
     top.plot(t[::step], measured[::step], linestyle="none", marker="o", markersize=2.2, color="k",
              label=f"measured y (every {step}th sample)" if step > 1 else "measured y")
-    top.plot(t, model, color="C1", linewidth=1.1, label="model output")
+    top.plot(*_thin(t, model), color="C1", linewidth=1.1, label="model output")
     top.set_ylabel(ylabel)
-    bottom.plot(t, measured - model, color="C3", linewidth=0.8, label="measured - model")
+    bottom.plot(*_thin(t, measured - model), color="C3", linewidth=0.8, label="measured - model")
     bottom.axhline(0.0, color="k", linewidth=0.6)
     bottom.set_ylabel("residual")
     bottom.set_xlabel("time (s)")
@@ -135,7 +151,7 @@ def path_figure(paths: Mapping[str, tuple[np.ndarray, np.ndarray]], *, title: st
     ax = figure.subplots()
     for label, (x, y) in paths.items():
         style = {"color": "0.45", "linestyle": "--"} if label == reference else {}
-        ax.plot(x, y, label=label, linewidth=1.0, **style)
+        ax.plot(*_thin(x, y), label=label, linewidth=1.0, **style)
     ax.set_aspect("equal", adjustable="datalim")
     return _finish(figure, ax, "x (m)", "y (m)", title)
 

@@ -41,11 +41,13 @@ _NUMERIC = re.compile(r"^[-+]?[\d.,]+(e[-+]?\d+)?( ?%| ms| s)?$")
 
 @dataclass(frozen=True)
 class PdfLayout:
-    """Where the content landed: total pages and, per section anchor, its first and last page."""
+    """Where the content landed: total pages, per section anchor its first and last page, per
+    figure key its page."""
 
     path: Path
     pages: int
     section_pages: dict[str, tuple[int, int]]
+    figure_pages: dict[str, int]
 
 
 def write_pdf(document: Document, path: str | Path, drawings: Mapping[str, Drawing] | None = None) -> PdfLayout:
@@ -71,7 +73,7 @@ def write_pdf(document: Document, path: str | Path, drawings: Mapping[str, Drawi
     writer.add_metadata({"/Title": document.title, "/Producer": "ilc-toolkit (fpdf2, pypdf)"})
     with atomic_write(path, "wb") as handle:
         writer.write(handle)
-    return PdfLayout(path, pages, ranges)
+    return PdfLayout(path, pages, ranges, {drawing.key: page for page, _, _, _, drawing in pdf.placed})
 
 
 def _place_figures(data: bytes, placed, page_height: float) -> PdfWriter:

@@ -1,9 +1,13 @@
-"""`ilc run` end to end on a small case: the report, the cache, and runs that fail or are interrupted.
+"""`ilc run` end to end on a small thesis-like case: the report, the cache, and runs that fail or are interrupted.
 
-The small case (tests/ilccli/small_case.toml) runs every stage with few orders and iterations,
-so these tests check the mechanism and the report, not the thesis figures (other tests do)."""
+The small case (tests/ilccli/small_case.toml) runs every stage of the thesis case (link 2 on
+the bundled records, the thesis controller, the thesis's reference models, adaptive ILC) with
+few orders and iterations, so these tests check the mechanism and the report, not the thesis
+figures (other tests do). Cases of named links of one's own: test_run_links.py."""
 
+import html
 import html.parser
+import re
 import os
 import shutil
 import signal
@@ -17,6 +21,7 @@ import pytest
 
 from ilcbase.artifacts import read_artifact
 from ilccli.main import main
+from tests.reports.pdf_checks import check_html_in_chromium, check_pdf
 
 SMALL = Path(__file__).with_name("small_case.toml")
 
@@ -92,56 +97,56 @@ def test_html_contents_links_resolve_and_every_figure_is_inline_svg(page, case):
     anchors = [s["anchor"] for s in index["sections"]]
     assert page.links == anchors and set(anchors) <= page.ids
     expected = [f for s in index["sections"] for f in s["figures"]]
-    assert page.figures == expected and len(expected) >= 15
+    assert page.figures == expected and len(expected) >= 18
     assert page.svg_in == set(expected)
     text = (case / "report.html").read_text(encoding="utf-8")
     assert "<script" not in text and 'src="http' not in text
 
 
-def test_thesis_vs_run_table_holds_the_artifacts_numbers(page, case):
-    rows = {r[0]: r for r in page.tables["thesis-vs-run-table"][1:]}
+def test_thesis_vs_run_table_holds_the_artifacts_numbers_and_a_verdict_per_row(page, case):
+    table = page.tables["thesis-vs-run-table"]
+    assert table[0] == ["quantity", "thesis", "thesis value", "this run", "tolerance", "verdict"]
+    rows = {r[0]: r for r in table[1:]}
+    assert {r[5] for r in rows.values()} <= {"match", "differs"} and all(r[4] for r in rows.values())
     selection = read_artifact(case / "link2/identify/plant.json").payload["selection"]
-    assert f"{selection['validation_fit']:.4f}" in rows["link 2: best fit %"][3]
-    assert rows["link 2: best fit %"][2] == "95.8855 (order 3)"
+    fit = rows["link2: best validation fit %"]
+    assert fit[2] == "95.8855" and fit[3] == f"{selection['validation_fit']:.4f}"
+    assert fit[5] == ("match" if abs(selection["validation_fit"] - 95.8855) <= 1 else "differs")
     controller = read_artifact(case / "link2/design/controller.json").payload
-    cell = rows["link 2: robust performance peak, designed controller"][3]
+    cell = rows["link2: robust performance peak, designed controller"][3]
     assert f"{controller['mu_peak']:.5f}" in cell and f"{controller['mu_peak_full']:.5f}" in cell
     thesis = read_artifact(case / "thesis/analyze/analysis.json").payload
-    assert f"{thesis['peak']:.5f}" in rows["thesis controller on (4.11): peak"][3]
+    peak = rows["thesis controller on (4.11): peak"]
+    assert peak[3] == f"{thesis['peak']:.5f}"
+    # recomputed from (4.11) and the printed controller: within 0.1 % of the printed 0.6312
+    assert peak[5] == "match" and abs(thesis["peak"] - 0.6312) <= 1e-3 * 0.6312
     trials = read_artifact(case / "link2/simulate/trials-thesis.json").payload["trials"]
-    assert f"{trials['limit_rms']:.4g}" in rows["robust ILC, W1 = 1/(0.09 s + 1): RMS error"][3]
+    assert f"{trials['limit_rms']:.4g}" in rows["link2: robust ILC, W1 = 1/(0.09 s + 1)"][3]
+    unity = read_artifact(case / "link2/simulate/trials-unity.json").payload["trials"]["rms"]
+    assert rows["link2: robust ILC, W1 = 1"][5] == ("match" if unity[-1] <= 1e-3 * unity[0] else "differs")
 
 
-def test_pdf_has_a_page_or_more_per_section(case):
+def test_summary_lists_the_rows_that_differ(page, case):
+    text = (case / "report.html").read_text(encoding="utf-8")
+    summary = text[text.index('id="summary"'):text.index('id="thesis-vs-run"')]
+    differ = [r[0] for r in page.tables["thesis-vs-run-table"][1:] if r[5] == "differs"]
+    assert differ, "the small case cannot match the thesis everywhere (3 D-K iterations, orders 3-5)"
+    for quantity in differ:
+        assert html.escape(quantity, quote=False) in summary
+
+
+def test_pdf_sections_in_order_and_page_count(case):
     index = read_artifact(case / "report.json").payload
     pages = [tuple(s["pages"]) for s in index["sections"]]
-    assert all(last >= first for first, last in pages)
-    assert [p[0] for p in pages] == sorted({p[0] for p in pages})  # each section starts a page of its own
+    assert all(1 <= first <= last <= index["pages"] for first, last in pages)
+    assert [p[0] for p in pages] == sorted(p[0] for p in pages) and pages[0][0] == 2  # contents on page 1
     data = (case / "report.pdf").read_bytes()
-    import re
-    assert len(re.findall(rb"/Type\s*/Page\b", data)) == index["pages"] >= len(pages) + 1
+    assert len(re.findall(rb"/Type\s*/Page\b", data)) == index["pages"]
 
 
-def _not_blank(png):
-    import matplotlib.image
-    pixels = matplotlib.image.imread(png)[..., :3]
-    return float(pixels.std()) > 0.02
-
-
-@pytest.mark.skipif(shutil.which("chromium") is None or shutil.which("pdftoppm") is None,
-                    reason="needs Chromium and pdftoppm (Debian: apt-get install chromium poppler-utils)")
-def test_report_renders_in_chromium_and_pdftoppm(case, tmp_path):
-    shot = tmp_path / "html.png"
-    subprocess.run(["chromium", "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                    f"--user-data-dir={tmp_path / 'profile'}", f"--screenshot={shot}", "--window-size=1100,3000",
-                    (case / "report.html").as_uri()], check=True, capture_output=True, timeout=180)
-    assert _not_blank(shot)
-    subprocess.run(["pdftoppm", "-png", "-r", "30", str(case / "report.pdf"), str(tmp_path / "p")],
-                   check=True, capture_output=True, timeout=180)
-    pages = sorted(tmp_path.glob("p-*.png"))
-    assert len(pages) == read_artifact(case / "report.json").payload["pages"]
-    assert all(_not_blank(p) for p in pages)
+def test_report_renders_in_chromium_and_the_pdf_has_every_figure_and_no_overflow(case, tmp_path):
+    check_html_in_chromium(case / "report.html", tmp_path)
+    check_pdf(case / "report.pdf", read_artifact(case / "report.json").payload, tmp_path)
 
 
 def test_second_run_redoes_nothing(case, tmp_path):
@@ -162,7 +167,7 @@ def test_changing_a_weight_reruns_design_and_after_not_identification(case, tmp_
     assert main(["-q", "run", str(config), "--out", str(copy)]) == 0
     status = _statuses(copy)
     assert {k: v for k, v in status.items() if v == "cached"}.keys() == {
-        "link2/identify", "link2/reduce", "thesis/analyze", "arm/adaptive"}
+        "link2/identify", "link2/reduce", "thesis/analyze", "thesis/reference", "arm/adaptive"}
     assert read_artifact(copy / "link2/design/controller.json").provenance["config"]["w1"] == "1/(0.1s+1)"
 
 

@@ -1,51 +1,68 @@
-"""The renderers: HTML that parses, resolves its links and embeds every figure; a PDF with a
-page or more per section; and, where Chromium and pdftoppm exist, pixels that are not blank."""
+"""The renderers: HTML that parses, resolves its links and inlines every figure's SVG; a typeset
+PDF with the same content (contents, tables, vector figures, page numbers); each figure drawn once
+per format; and, with Chromium and poppler (CI installs them), pixels, page count and text fit."""
 
 import html.parser
 import re
-import shutil
 import subprocess
 
 import numpy as np
 import pytest
 
-from reports.document import Document, Figure, Paragraph, Section, Table
-from reports.figures import bode_figure, iteration_figure, time_figure
+from reports.document import Document, Figure, Paragraph, Plot, Section, Table
+from reports.figures import bode_figure, fit_figure, iteration_figure, time_figure
 from reports.html import render_html, write_html
 from reports.pdf import write_pdf
+from reports.render import render_figures
+from tests.reports.pdf_checks import check_html_in_chromium, check_pdf, require, words
+
+LONG = ("A paragraph long enough to wrap over several lines of the page, with words like "
+        "implementation and identification that must never be split inside. ") * 6
 
 
 @pytest.fixture(scope="module")
 def document():
     w = np.logspace(-1, 3, 200)
     t = np.linspace(0, 20, 500)
+    rows = tuple((str(n), f"{95 + n / 10:.4f}", "a cell with a long text that has to wrap inside its column " * 2)
+                 for n in range(60))   # a table longer than a page: its header repeats
     return Document(
-        title="Test report",
+        title="Test report with a title long enough that it must wrap onto a second line of the title page "
+              "instead of being cut at the page's edge",
         subtitle="synthetic content",
         sections=(
             Section("Identification", (
-                Paragraph("Order table & <fits> are escaped."),
-                Table("Table 1", ("order", "fit %"), (("3", "95.1"), ("4", "95.3")), key="orders"),
-                Figure("Bode", bode_figure(w, {"G": 1 / (1j * w + 1)}), key="fig-bode"),
+                Paragraph("Order table & <fits> are escaped. " + LONG),
+                Table("Orders", ("order", "fit %", "note"), rows, key="orders"),
+                Figure("Bode", Plot(bode_figure, (w, {"G": 1 / (1j * w + 1), "thesis G": (w, 2 / (1j * w + 1))})),
+                       key="fig-bode"),
             )),
             Section("Learning", (
-                Figure("Norms", iteration_figure({"rms": 0.5 ** np.arange(10)}, ylabel="rms"), key="fig-norms"),
-                Figure("Output", time_figure(t, {"y": np.sin(t)}, ylabel="deg"), key="fig-out"),
+                Figure("Norms", Plot(iteration_figure, ({"rms": 0.5 ** np.arange(10)},), {"ylabel": "rms"}),
+                       key="fig-norms"),
+                Figure("Output", Plot(time_figure, (t, {"y": np.sin(t)}), {"ylabel": "deg"}), key="fig-out"),
+                Figure("Fit", Plot(fit_figure, (t, np.sign(np.sin(t)), np.sin(t), 0.98 * np.sin(t)),
+                                   {"ylabel": "deg"}), key="fig-fit"),
             )),
-            Section("Empty section", (Paragraph("nothing else"),)),
+            Section("Short section", (Paragraph("nothing else"),)),
         ),
     )
+
+
+@pytest.fixture(scope="module")
+def drawings(document):
+    return render_figures(document)
 
 
 class _Collector(html.parser.HTMLParser):
     def __init__(self):
         super().__init__()
-        self.ids, self.hrefs, self.stack, self.figures_with_svg, self.figures = set(), [], [], set(), []
+        self.ids, self.hrefs, self.stack, self.figures_with_svg, self.figures = [], [], [], set(), []
 
     def handle_starttag(self, tag, attrs):
         attrs = dict(attrs)
         if "id" in attrs:
-            self.ids.add(attrs["id"])
+            self.ids.append(attrs["id"])
         if tag == "a" and attrs.get("href", "").startswith("#"):
             self.hrefs.append(attrs["href"][1:])
         if tag == "figure":
@@ -62,56 +79,75 @@ class _Collector(html.parser.HTMLParser):
                 break
 
 
-def test_html_parses_links_resolve_and_figures_are_inline(document):
-    text = render_html(document)
+def test_html_parses_links_resolve_figures_are_inline_and_ids_unique(document, drawings):
+    text = render_html(document, drawings)
     parser = _Collector()
     parser.feed(text)
-    assert parser.hrefs == ["identification", "learning", "empty-section"]
-    assert set(parser.hrefs) <= parser.ids
-    assert parser.figures == ["fig-bode", "fig-norms", "fig-out"]
+    assert parser.hrefs == ["identification", "learning", "short-section"]
+    assert set(parser.hrefs) <= set(parser.ids)
+    assert parser.figures == ["fig-bode", "fig-norms", "fig-out", "fig-fit"]
     assert parser.figures_with_svg == set(parser.figures)
+    assert len(parser.ids) == len(set(parser.ids))  # the SVGs' own ids are prefixed per figure
     assert "&amp; &lt;fits&gt;" in text
+    assert "Figure 4: Fit" in text and "Table 1: Orders" in text   # numbered through the report
     assert not re.search(r'(src|href)="(https?:|//)', text)  # self-contained, no network
 
 
-def test_pdf_has_a_page_or_more_per_section(document, tmp_path):
-    layout = write_pdf(document, tmp_path / "r.pdf")
-    data = (tmp_path / "r.pdf").read_bytes()
+def test_each_figure_is_drawn_once_for_both_formats(monkeypatch):
+    calls = []
+    original = Plot.draw
+
+    def counting(self):
+        calls.append(self.args[0])
+        return original(self)
+
+    monkeypatch.setattr(Plot, "draw", counting)
+    plots = [Figure(f"n{k}", Plot(iteration_figure, ({f"curve {k}": [1.0, 0.5]},), {"ylabel": "rms"}), key=f"f{k}")
+             for k in range(2)]
+    drawn = render_figures(Document("t", "s", (Section("S", tuple(plots)),)))
+    assert [sorted(c) for c in calls] == [["curve 0"], ["curve 1"]]   # one draw per figure
+    for drawing in drawn.values():
+        assert drawing.svg.startswith("<svg") and drawing.pdf.startswith(b"%PDF")
+        assert "<text" not in drawing.svg   # text as paths: no font needed to show it
+
+
+@pytest.fixture(scope="module")
+def layout(document, drawings, tmp_path_factory):
+    return write_pdf(document, tmp_path_factory.mktemp("pdf") / "r.pdf", drawings)
+
+
+def test_pdf_sections_pages_and_figures(document, layout):
+    data = layout.path.read_bytes()
     assert data.startswith(b"%PDF")
     assert len(re.findall(rb"/Type\s*/Page\b", data)) == layout.pages
     firsts = [layout.section_pages[s.anchor][0] for s in document.sections]
-    assert firsts == sorted(set(firsts)) and firsts[0] == 2  # page 1 is the title page
-    assert all(last >= first for first, last in layout.section_pages.values())
-    assert layout.pages >= 1 + len(document.sections)
+    assert firsts == sorted(firsts) and firsts[0] == 2  # page 1: title and contents
+    assert all(first <= last for first, last in layout.section_pages.values())
+    assert set(layout.figure_pages) == {f.key for f in document.figures}
+    # the 60-row table spans pages; the short last section shares a page instead of starting one
+    first, last = layout.section_pages["identification"]
+    assert last > first
+    assert layout.section_pages["short-section"][0] == layout.section_pages["learning"][1]
 
 
-def _not_blank(png_path):
-    import matplotlib.image
-    pixels = matplotlib.image.imread(png_path)[..., :3]
-    return float(pixels.std()) > 0.02 and float((pixels.mean(axis=2) < 0.5).mean()) > 0.001
+def test_pdf_text_is_real_text_wrapped_at_words_with_page_numbers(layout):
+    require("pdftotext")
+    found = [w[3] for w in words(layout.path)]
+    assert found.count("implementation") >= 6 and "implementatio" not in found   # never split inside a word
+    assert "prefix" not in found
+    assert found.count("page") >= layout.pages and f"{layout.pages}" in found
+    text = subprocess.run(["pdftotext", "-f", "1", "-l", "1", str(layout.path), "-"], check=True,
+                          capture_output=True, text=True).stdout
+    assert "instead of being cut at the page's edge" in " ".join(text.split())   # the whole title
 
 
-@pytest.mark.skipif(shutil.which("chromium") is None,
-                    reason="Chromium not installed (Debian: apt-get install chromium); HTML pixels not checked")
-def test_html_renders_in_headless_chromium(document, tmp_path):
-    page = write_html(document, tmp_path / "r.html")
-    shot = tmp_path / "shot.png"
-    subprocess.run(
-        ["chromium", "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         f"--user-data-dir={tmp_path / 'profile'}", f"--screenshot={shot}", "--window-size=1200,2400",
-         page.as_uri()],
-        check=True, capture_output=True, timeout=120,
-    )
-    assert _not_blank(shot)
+def test_pdf_renders_every_figure_within_its_page(document, layout, tmp_path):
+    numbers = document.numbers()
+    index = {"pages": layout.pages, "sections": [
+        {"figures": [f.key for f in s.figures], "figure_pages": {f.key: layout.figure_pages[f.key] for f in s.figures},
+         "numbers": {f.key: numbers[f.key] for f in s.figures}} for s in document.sections]}
+    check_pdf(layout.path, index, tmp_path)
 
 
-@pytest.mark.skipif(shutil.which("pdftoppm") is None,
-                    reason="pdftoppm not installed (Debian: apt-get install poppler-utils); PDF pixels not checked")
-def test_pdf_pages_render_with_pdftoppm(document, tmp_path):
-    layout = write_pdf(document, tmp_path / "r.pdf")
-    subprocess.run(["pdftoppm", "-png", "-r", "40", str(layout.path), str(tmp_path / "page")],
-                   check=True, capture_output=True, timeout=120)
-    pages = sorted(tmp_path.glob("page-*.png"))
-    assert len(pages) == layout.pages
-    assert all(_not_blank(p) for p in pages)
+def test_html_renders_in_headless_chromium(document, drawings, tmp_path):
+    check_html_in_chromium(write_html(document, tmp_path / "r.html", drawings), tmp_path, height=2400)
