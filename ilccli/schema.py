@@ -105,6 +105,8 @@ def _link(name, link, problem):
     problem.check(bool(_LINK_NAME.fullmatch(name)) and name not in RESERVED_GROUPS, prefix, name,
                   "a link name of letters, digits, '-' and '_' starting with a letter, not "
                   + ", ".join(map(repr, RESERVED_GROUPS)))
+    for table in _STAGE_CHECKS:
+        _STAGE_CHECKS[table](link[table], f"{prefix}.{table}", problem)
     stages = link["stages"]
     _stage_list(stages, f"{prefix}.stages", problem)
     for stage in stages:
@@ -120,8 +122,6 @@ def _link(name, link, problem):
     _choice(link, "thesis_link", (0, 1, 2), prefix, problem)
     if "dt" in link:
         _positive(link, "dt", prefix, problem)
-    for table in _STAGE_CHECKS:
-        _STAGE_CHECKS[table](link[table], f"{prefix}.{table}", problem)
 
 
 def _file(path, key, problem, required=False):
@@ -135,7 +135,7 @@ def _identify(table, prefix, problem):
     try:
         order_range(table["orders"])
     except ConfigError as exc:
-        problem(f"{prefix}.orders", table["orders"], f"LOW:HIGH with 1 <= LOW <= HIGH, e.g. 3:15 ({exc})")
+        problem(f"{prefix}.orders", table["orders"], f"LOW:HIGH with 1 <= LOW <= HIGH, e.g. 3:15 ({_first_line(exc)})")
     _choice(table, "route", ROUTES, prefix, problem)
 
 
@@ -156,7 +156,7 @@ def _design(table, prefix, problem):
     try:
         frequency_grid(table["check"], f"{prefix}.check", min_points=10)
     except ConfigError as exc:
-        problem(f"{prefix}.check", table["check"], f"LOW:HIGH:N with 0 < LOW < HIGH, N >= 10 ({exc})")
+        problem(f"{prefix}.check", table["check"], f"LOW:HIGH:N with 0 < LOW < HIGH, N >= 10 ({_first_line(exc)})")
 
 
 def _analyze(table, prefix, problem):
@@ -219,7 +219,12 @@ def _weight(spec, key, problem, low_pass=False):
         (parse_low_pass if low_pass else weight)(spec, key)
     except ConfigError as exc:
         problem(key, spec, f"a weight: a preset (thesis, unity, high), 'tau=..,r0=..,rinf=..', a transfer function "
-                f"such as '1/(0.09s+1)' or a model file ({exc})")
+                f"such as '1/(0.09s+1)' or a model file ({_first_line(exc)})")
+
+
+def _first_line(exc) -> str:
+    """The cause in one line (a parse error's caret drawing stays with `ilc design`)."""
+    return str(exc).splitlines()[0]
 
 
 _STAGE_CHECKS: dict[str, Callable] = {"identify": _identify, "reduce": _reduce, "design": _design,

@@ -8,8 +8,39 @@ DEFAULTS = {"case": {"name": "thesis"}, "design": {"w1": "1/(0.09s+1)", "iterati
 
 
 def test_defaults_parse_and_are_commented():
-    assert default_config()["case"]["name"] == "thesis"
+    assert default_config()["case"]["name"] == "case"
     assert default_text().lstrip().startswith("#")
+
+
+def test_without_a_file_the_bundled_thesis_case_with_both_links():
+    config = load_config()
+    assert config["case"]["name"] == "thesis" and config["case"]["compare_with_thesis"]
+    assert list(config["links"]) == ["link1", "link2"]
+    assert config["links"]["link2"]["estimation"].endswith("link2-square.csv")
+    assert "simulate" in config["links"]["link2"]["stages"] and "simulate" not in config["links"]["link1"]["stages"]
+    assert config["links"]["link2"]["dt"] == 0.004   # from the record's sidecar
+    assert load_config("thesis") == config
+
+
+def test_every_default_key_is_documented_by_a_comment():
+    import re
+
+    text = default_text()
+    for match in re.finditer(r"^(?!#)(\w+) = ", text, re.M):
+        before = text[:match.start()].rstrip().splitlines()[-1]
+        assert before.startswith("#") or re.match(r"^\w+ = ", before), match[1]
+
+
+def test_paths_are_relative_to_the_file_and_link_tables_override_the_shared_ones(tmp_path):
+    (tmp_path / "r").mkdir()
+    for name in ("e.csv", "v.csv"):
+        (tmp_path / "r" / name).write_text("t,r,u,y\n0,0,0,0\n0.01,0,0,0\n")
+    (tmp_path / "c.toml").write_text('[links.wrist]\nestimation = "r/e.csv"\nvalidation = "r/v.csv"\n'
+                                     'controller = "1,0.1,30"\n[links.wrist.design]\nw1 = "unity"\n[design]\nw2 = "2"\n')
+    config = load_config(tmp_path / "c.toml")
+    arm = config["links"]["wrist"]
+    assert arm["estimation"] == str(tmp_path / "r" / "e.csv") and arm["dt"] == 0.01
+    assert arm["design"]["w1"] == "unity" and arm["design"]["w2"] == "2"   # own, then shared
 
 
 def test_override_keeps_other_defaults():
@@ -48,5 +79,5 @@ def test_file_errors_name_the_file(tmp_path):
     with pytest.raises(ConfigError, match="bad.toml': not valid TOML"):
         load_config(bad)
     good = tmp_path / "good.toml"
-    good.write_text('[case]\nname = "mine"\n')
+    good.write_text('[case]\nname = "mine"\n[adaptive]\nenabled = true\n')
     assert load_config(good)["case"]["name"] == "mine"
