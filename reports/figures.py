@@ -16,7 +16,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
 __all__ = ["bode_figure", "magnitude_figure", "time_figure", "iteration_figure", "path_figure", "bar_figure",
            "fit_figure", "REFERENCE_PREFIX"]
@@ -141,6 +141,7 @@ def iteration_figure(series: Mapping[str, Sequence[float]], *, ylabel: str, log:
         ax.plot(np.arange(1, values.size + 1), values, label=label, **style)
     if log:
         ax.set_yscale("log")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     return _finish(figure, ax, "iteration", ylabel, title, legend=legend)
 
 

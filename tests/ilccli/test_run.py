@@ -174,21 +174,34 @@ def test_changing_a_weight_reruns_design_and_after_not_identification(case, tmp_
 def test_a_failing_stage_keeps_earlier_artifacts_and_nothing_partial(case, tmp_path, capsys):
     copy = tmp_path / "copy"
     shutil.copytree(case, copy)
-    good = (copy / "link2/design/controller.json").read_bytes()
+    good = (copy / "link2/reduce/nominal.json").read_bytes()
     bad = tmp_path / "bad.toml"
-    bad.write_text(SMALL.read_text().replace("[design]\n", '[design]\nw1 = "1/(0.09s-1)"\n'))
+    # valid as a configuration; only the reduce stage can know the identified plant has fewer states
+    bad.write_text(SMALL.read_text().replace("[identify]\n", "[reduce]\norder = 50\n[identify]\n"))
     assert main(["-q", "run", str(bad), "--out", str(copy)]) == 2
-    assert "unstable" in capsys.readouterr().err
-    assert (copy / "link2/design/controller.json").read_bytes() == good
+    assert "'order' must be an integer from 0 to" in capsys.readouterr().err
+    assert (copy / "link2/reduce/nominal.json").read_bytes() == good
+    assert (copy / "link2/identify/.stamp.json").is_file()
     assert not list(copy.rglob("*.tmp"))
     assert main(["-q", "run", str(SMALL), "--out", str(copy)]) == 0
     assert set(_statuses(copy).values()) == {"cached"}  # the failed run lost nothing
 
 
+def test_a_weight_the_design_cannot_use_is_refused_before_any_stage_runs(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(SMALL.read_text().replace("[design]\n", '[design]\nw1 = "1/(0.09s-1)"\n'))
+    assert main(["-q", "run", str(bad), "--out", str(tmp_path / "out")]) == 2
+    assert "'design.w1' = '1/(0.09s-1)'; expected a weight" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+TINY = Path(__file__).with_name("tiny_case.toml")
+
+
 def test_sigint_leaves_finished_stages_and_the_next_run_resumes(tmp_path):
     out = tmp_path / "case"
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen([sys.executable, "-m", "ilccli", "-q", "run", str(SMALL), "--out", str(out)],
+    proc = subprocess.Popen([sys.executable, "-m", "ilccli", "-q", "run", str(TINY), "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
     stamp = out / "link2" / "identify" / ".stamp.json"
     deadline = time.monotonic() + 120
@@ -203,7 +216,7 @@ def test_sigint_leaves_finished_stages_and_the_next_run_resumes(tmp_path):
     plant = read_artifact(out / "link2/identify/plant.json", "plant")  # complete and readable
     assert plant.payload["order"] in (3, 4, 5)
     assert not (out / "report.html").exists()
-    assert main(["-q", "run", str(SMALL), "--out", str(out)]) == 0
+    assert main(["-q", "run", str(TINY), "--out", str(out)]) == 0
     status = _statuses(out)
     assert status["link2/identify"] == "cached"
     assert (out / "report.html").exists()
