@@ -217,7 +217,7 @@ def _weight(spec, key, problem, low_pass=False):
 
     try:
         (parse_low_pass if low_pass else weight)(spec, key)
-    except ConfigError as exc:
+    except ValueError as exc:   # ConfigError (syntax), ModelError (unstable, improper)
         problem(key, spec, f"a weight: a preset (thesis, unity, high), 'tau=..,r0=..,rinf=..', a transfer function "
                 f"such as '1/(0.09s+1)' or a model file ({_first_line(exc)})")
 
