@@ -1,17 +1,26 @@
-"""Closed-loop identification: experiment data, excitation, ARX, d2c, indirect plant recovery."""
+"""Closed-loop identification: experiment data, excitation, ARX/OE/BJ, routes, selection, d2c, recovery."""
 
+from ._warning import IdentificationWarning
 from .record import COLUMNS, UNITS, Record, read_record, write_record
 from .excitation import square_wave, varying_square_wave, settling_time
-from .controller import PDController, pd_controller, digital_controller
+from .controller import LTIController, PDController, as_controller, digital_controller, pd_controller
 from .rig import VirtualRig
 from .arx import ArxModel, ArxSweep, arx, arx_sweep, order_range
+from .pem import PolynomialModel, bj, oe
 from .fit import Comparison, compare, fit_percent, simulate
 from .d2c import d2c, discrete_to_continuous
 from .closed_loop import IndirectResult, indirect, direct
+from .friction import CoulombFriction, Saturation, detect_saturation
+from .twostage import Projection, project_input
+from .decimation import decimate, decimation_factor, loop_bandwidth
+from .selection import SELECTION_RULES, ResidualTest, information_criteria, residual_test, select_candidate
 from .validation import SetpointFollowing, setpoint_following
-from .identify import Identification, OrderRow, identify, record_controller
+from .experiment import ExperimentAdvice, advise_experiment, advised_setpoint
+from .identify import ROUTES, Identification, OrderRow, identify, record_controller
 
 __all__ = [
+    "IdentificationWarning",
+    # experiment data and excitation
     "COLUMNS",
     "UNITS",
     "Record",
@@ -20,26 +29,55 @@ __all__ = [
     "square_wave",
     "varying_square_wave",
     "settling_time",
+    # controllers and the virtual rig
     "PDController",
+    "LTIController",
+    "as_controller",
     "pd_controller",
     "digital_controller",
     "VirtualRig",
+    # model structures
     "ArxModel",
     "ArxSweep",
     "arx",
     "arx_sweep",
     "order_range",
+    "PolynomialModel",
+    "oe",
+    "bj",
+    # fit and simulation
     "Comparison",
     "compare",
     "fit_percent",
     "simulate",
     "d2c",
     "discrete_to_continuous",
+    # closed-loop routes
     "IndirectResult",
     "indirect",
     "direct",
+    "CoulombFriction",
+    "Saturation",
+    "detect_saturation",
+    "Projection",
+    "project_input",
+    "decimate",
+    "decimation_factor",
+    "loop_bandwidth",
+    # order selection and validation
+    "SELECTION_RULES",
+    "ResidualTest",
+    "information_criteria",
+    "residual_test",
+    "select_candidate",
     "SetpointFollowing",
     "setpoint_following",
+    # experiment design
+    "ExperimentAdvice",
+    "advise_experiment",
+    "advised_setpoint",
+    # the stage
+    "ROUTES",
     "Identification",
     "OrderRow",
     "identify",

@@ -2,8 +2,9 @@
 
 Indirect (thesis eq. 4.1): from the identified closed loop T and the known controller C,
 G = T / (1 - T) / C. It is computed on state-space realizations (positive unity feedback
-around T, then the inverse of the biproper C in series), followed by a minimal realization
-(SLICOT TB01PD through slycot), never by multiplying polynomials: the thesis's link-1 plant
+around T, then the inverse of the biproper C in series), followed by a minimal realization by
+balanced truncation at a relative Hankel tolerance (:mod:`sysid._minimal`: the same order on
+every machine), never by multiplying polynomials: the thesis's link-1 plant
 (4.4) has coefficients up to 8e17, where polynomial products lose every digit of the small
 ones. The result stores the check that proves it: the closed loop rebuilt from G and C,
 G C / (1 + G C), against T over frequency.
@@ -16,7 +17,7 @@ measurement noise reaches u, so the direct estimate is biased unless the noise m
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import control
@@ -26,6 +27,7 @@ from ilcbase.artifacts import decode_system, encode_system
 from ilcbase.errors import ModelError
 from ilcbase.lti import as_statespace, check_siso, freqresp, is_continuous, sample_time
 
+from ._minimal import balanced_minimal
 from .arx import ArxModel, arx
 from .record import Record
 
@@ -48,6 +50,11 @@ class IndirectResult:
         max |G C/(1 + G C) - T| / max |T| over ``omega``: the recovery reproduces T.
     omega : ndarray
         Frequencies (rad/s) of the check.
+    hsv : ndarray
+        Hankel singular values of T/(1-T) C^-1 relative to the largest; the states truncated
+        are those below :data:`sysid._minimal.HANKEL_RTOL`.
+    bound : float
+        2 sum of the truncated relative HSVs, the a-priori relative error of the truncation.
     """
 
     system: control.StateSpace
@@ -55,15 +62,19 @@ class IndirectResult:
     order_before: int
     residual: float
     omega: np.ndarray
+    hsv: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    bound: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         return {"system": encode_system(self.system), "order": self.order, "order_before": self.order_before,
-                "residual": self.residual, "omega": self.omega.tolist()}
+                "residual": self.residual, "omega": self.omega.tolist(), "hsv": self.hsv.tolist(),
+                "bound": self.bound}
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "IndirectResult":
         return cls(decode_system(data["system"], "indirect 'system'"), data["order"], data["order_before"],
-                   data["residual"], np.asarray(data["omega"], float))
+                   data["residual"], np.asarray(data["omega"], float), np.asarray(data.get("hsv", []), float),
+                   float(data.get("bound", 0.0)))
 
 
 def indirect(T, C) -> IndirectResult:
@@ -94,10 +105,10 @@ def indirect(T, C) -> IndirectResult:
         raise ModelError("'C': strictly proper, so 1/C is improper; (4.1) needs a biproper controller such as (4.2)")
     loop = _positive_unity_feedback(Ts, d_t)
     full = _inverse(Cs, d_c) * loop
-    G = control.minreal(full, verbose=False)
+    G, hsv, bound = balanced_minimal(full)
     omega = _check_grid(Ts)
     residual = _closed_loop_residual(G, C, T, omega)
-    return IndirectResult(G, int(G.nstates), int(full.nstates), residual, omega)
+    return IndirectResult(G, int(G.nstates), int(full.nstates), residual, omega, hsv, bound)
 
 
 def direct(record: Record, order: int, *, nk: int = 1) -> ArxModel:

@@ -1,70 +1,100 @@
-"""The identification stage: order sweep, plant recovery per order, selection by validation fit.
+"""The identification stage: routes, order sweep, selection, diagnostics (thesis ch. 4 and beyond).
 
-For every order n of the sweep (thesis Tables 4.1/4.2):
-
-1. ARX closed loop T(z) with na = nb = n, nk = 1 from the estimation record's (r, y);
-2. the discrete plant G(z) = T / ((1 - T) C(z)) by (4.1) with the digital controller C(z) the
-   experiment ran (exact for a ZOH plant under digital control, unlike applying (4.1) to
-   d2c(T) with the analog C(s), which ignores that ZOH and feedback do not commute);
-3. the continuous plant G(s) = d2c(G(z)) by inverse ZOH; poles of G(z) on the negative real
-   axis (the thesis's link-2 pair sits at the 785 rad/s Nyquist frequency of 4 ms sampling, so
-   any estimate splits it into such poles) become complex pairs at the Nyquist frequency,
-   MATLAB's choice, which keeps c2d(G(s)) = G(z) exactly;
-4. fits (4.3): T simulated on the estimation record, and set-point following of G(s) with the
-   controller on the validation record (sec. 4.3).
-
-The order with the best validation fit is selected. ``route="thesis"`` replaces steps 2-3 by
-d2c of T followed by (4.1) in continuous time, for comparison with the thesis's procedure.
+1. **Route.** ``route="auto"`` (default) reads the records: when the command u holds a rail
+   (:func:`sysid.friction.detect_saturation`), the loop is not T = GC/(1 + GC) and the
+   indirect method (4.1) is inconsistent, so the direct and projection routes are fitted
+   (both consistent under saturation); otherwise the indirect route on T(z). The result states
+   the saturation fraction and the reason. Every route of :mod:`sysid.candidates` can be asked
+   for by name; ``"discrete"`` and ``"thesis"`` are the routes of the first release.
+2. **Candidates.** For every order of the sweep and every kind of fit (ARX; OE and BJ by
+   prediction error; on the indirect route also ARX and OE of the record decimated to a sample
+   time chosen from the loop's bandwidth; on the direct route also with a Coulomb friction
+   estimated from the data), the plant at the record's sample time and in continuous time.
+3. **Validation.** Set-point following (sec. 4.3) on the validation record: the plant in the
+   loop with the controller the rig ran, with its rails when it saturated and the candidate's
+   friction. Table per candidate: estimation fit, validation fit, AIC, FPE, MDL, stability.
+4. **Selection** (:mod:`sysid.selection`): by default the lowest order within 0.5 points of the
+   best validation fit; a warning at the edge of the order range.
+5. **Diagnostics.** Residual tests of the chosen fit (99 % bounds); a warning when the
+   validation fit is far below the estimation fit (the controller of the sidecar is a likely
+   cause); the uncertainty set for a cover (the stable plants of the chosen fit's sweep, the
+   chosen plant, bootstrap re-identifications); experiment-design advice from the slowest pole.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+import math
+import os
+import warnings
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Mapping
 
 import control
+import numpy as np
+import scipy.signal
 
 from ilcbase.artifacts import decode_system, encode_system
-from ilcbase.errors import ConfigError, DesignError
-from ilcbase.lti import is_stable
-from ilcbase.progress import progress
+from ilcbase.errors import ConfigError, DataError, DesignError, ModelError
+from ilcbase.lti import freqresp, is_stable
 
-from .arx import ArxModel, arx_sweep, order_range
-from .closed_loop import indirect
-from .controller import PDController
-from .d2c import d2c
-from .fit import compare
+from ._warning import IdentificationWarning
+from .arx import ArxModel, order_range
+from .bootstrap import bootstrap_plants
+from .candidates import (FITS, Candidate, direct_candidates, estimate_friction, indirect_candidates,
+                         projection_candidates, thesis_candidates, validate)
+from .controller import as_controller, controller_from_dict
+from .decimation import decimation_factor, loop_bandwidth
+from .experiment import ExperimentAdvice, advise_experiment
+from .friction import CoulombFriction, Saturation, detect_saturation, motion
+from .pem import PolynomialModel, pem_residuals
 from .record import Record
+from .selection import SELECTION_RULES, ResidualTest, information_criteria, residual_test, select_candidate
 from .validation import SetpointFollowing, setpoint_following
 
-__all__ = ["OrderRow", "Identification", "identify", "record_controller", "ROUTES"]
+__all__ = ["OrderRow", "Identification", "identify", "record_controller", "ROUTES", "UNCERTAINTY_GRID"]
 
-ROUTES = ("discrete", "thesis")
+ROUTES = ("auto", "discrete", "thesis", "direct", "projection", "two-stage")
+# Validation this many points below estimation: the plant does not carry over to the other record.
+_FIT_GAP = 10.0
+# Friction is kept as a candidate when it lowers the fit's loss by at least this fraction.
+_FRICTION_GAIN = 0.01
+UNCERTAINTY_GRID = (1e-2, 1e4, 400)   # rad/s, points: where the uncertainty set's responses are stored
 
 
 @dataclass(frozen=True)
 class OrderRow:
-    """One row of the order table.
+    """One row of the order table (one candidate).
 
     Attributes
     ----------
     order : int
-        ARX order n (na = nb = n, nk = 1).
+        n of the fit (na = nb = n for ARX, nb = nf = n for OE and BJ; nk = 1).
     estimation_fit : float or None
-        (4.3) of T(z) simulated from the estimation record's set-point, percent; None when
-        T(z) is unstable (its simulation diverges; such an order is never selected).
+        (4.3) of the fitted model simulated on the estimation record (T from r, or G from u),
+        initial state estimated; None when it diverges.
     validation_fit : float or None
-        (4.3) of set-point following with the recovered G(s) on the validation record, percent.
-    plant_order : int
-        States of the continuous G(s).
-    stable : bool
-        Whether G(s) is stable.
-    nyquist_pairs : int
-        Complex pairs at the Nyquist frequency created from negative real poles by d2c.
-    residual : float
-        Relative error of G C/(1 + G C) against T, the check of (4.1).
+        (4.3) of set-point following with the recovered plant on the validation record.
+    plant_order, stable, nyquist_pairs : int, bool, int
+        States of G(s), its stability, and the Nyquist-frequency pairs d2c made.
+    residual : float or None
+        The check of (4.1) (indirect routes), else None.
     loss : float
-        ARX loss (mean squared equation error, deg^2).
+        The fit's own mean squared prediction error.
+    route, fit : str
+        Route and kind of fit (:mod:`sysid.candidates`), e.g. "discrete" and "oe/5".
+    dt : float
+        Sample time of the fit (s).
+    parameters : int
+        Number of estimated parameters.
+    aic, fpe, mdl : float
+        Information criteria of the fit (:mod:`sysid.selection`).
+    friction : float or None
+        Coulomb friction level of the fit (V).
+    whiteness, cross_correlation : float or None
+        Largest residual auto-correlation (lags 1..25) and cross-correlation with the input,
+        relative to the 99 % band (above 1: outside).
+    independent : bool
+        Whether the cross-correlation stays inside the band (:mod:`sysid.selection`).
     """
 
     order: int
@@ -73,156 +103,449 @@ class OrderRow:
     plant_order: int
     stable: bool
     nyquist_pairs: int
-    residual: float
+    residual: float | None
     loss: float
+    route: str = "discrete"
+    fit: str = "arx"
+    dt: float = 0.0
+    parameters: int = 0
+    aic: float = math.nan
+    fpe: float = math.nan
+    mdl: float = math.nan
+    friction: float | None = None
+    whiteness: float | None = None
+    cross_correlation: float | None = None
+    independent: bool = False
 
 
 @dataclass(frozen=True, eq=False)
 class Identification:
-    """Result of the identification stage.
+    """Result of the identification stage (module docstring).
 
     Attributes
     ----------
     rows : tuple of OrderRow
-        The order table.
+        Every candidate, in the order fitted.
     order : int
-        Selected order (best validation fit).
-    closed_loop : TransferFunction
-        The selected ARX closed loop T(z).
-    plant_discrete : StateSpace
-        G(z) recovered by (4.1) (``route="discrete"``; for ``"thesis"``, c2d of G(s)).
-    plant : StateSpace
-        The continuous plant G(s).
-    arx : ArxModel
-        The selected ARX fit (coefficients, covariance).
-    controller : PDController
+        Order of the chosen candidate.
+    closed_loop : system
+        T(z) of the chosen fit (indirect routes), or G C/(1 + G C) of the chosen plant.
+    plant_discrete, plant : StateSpace
+        G(z) at the record's sample time and G(s).
+    model : ArxModel or PolynomialModel
+        The chosen fit (coefficients, covariance) at its own sample time.
+    controller : PDController or LTIController
     validation : SetpointFollowing
-        Set-point following of the selected plant on the validation record.
-    route : str
+    route, fit : str
+        The chosen candidate's route and kind of fit.
     estimation, validation_record : str
         Record names.
+    selection : dict
+        ``rule``, ``tolerance``, ``reason``, ``orders`` (the range swept).
+    route_reason : str
+        Why this route (the saturation found, or "route given").
+    saturation : dict
+        :class:`Saturation` of the estimation and validation records.
+    residuals : ResidualTest
+    friction : CoulombFriction or None
+    uncertainty : tuple of (label, kind, G(s))
+        The uncertainty set: "sweep", "selected" and "bootstrap" plants.
+    advice : ExperimentAdvice or None
+    notes, warnings : tuple of str
     """
 
     rows: tuple
     order: int
-    closed_loop: control.TransferFunction
+    closed_loop: Any
     plant_discrete: control.StateSpace
     plant: control.StateSpace
-    arx: ArxModel
-    controller: PDController
+    model: Any
+    controller: Any
     validation: SetpointFollowing
     route: str
     estimation: str
     validation_record: str
+    fit: str = "arx"
+    selection: dict = field(default_factory=dict)
+    route_reason: str = ""
+    saturation: dict = field(default_factory=dict)
+    residuals: ResidualTest | None = None
+    friction: CoulombFriction | None = None
+    uncertainty: tuple = ()
+    advice: ExperimentAdvice | None = None
+    notes: tuple = ()
+    warnings: tuple = ()
 
     @property
     def selected(self) -> OrderRow:
-        return next(row for row in self.rows if row.order == self.order)
+        return next(r for r in self.rows if (r.order, r.route, r.fit) == (self.order, self.route, self.fit))
+
+    @property
+    def arx(self) -> ArxModel | None:
+        """The chosen fit when it is an ARX model (the field of the first release)."""
+        return self.model if isinstance(self.model, ArxModel) else None
+
+    def uncertainty_response(self, omega=None) -> tuple[np.ndarray, np.ndarray]:
+        """(omega, responses): G_i(j omega) of the uncertainty set, shape (len(omega), n_plants)."""
+        omega = np.logspace(math.log10(UNCERTAINTY_GRID[0]), math.log10(UNCERTAINTY_GRID[1]),
+                            UNCERTAINTY_GRID[2]) if omega is None else np.asarray(omega, float)
+        columns = [freqresp(G, omega)[:, 0, 0] for _, _, G in self.uncertainty]
+        return omega, np.column_stack(columns) if columns else np.zeros((omega.size, 0), complex)
 
     def to_dict(self) -> dict[str, Any]:
         """The plant artifact's payload: ``system`` is the continuous G(s)."""
-        return {
+        row = self.selected
+        model = {"kind": "arx" if isinstance(self.model, ArxModel) else "pem", **self.model.to_dict()}
+        payload = {
             "system": encode_system(self.plant), "plant_discrete": encode_system(self.plant_discrete),
-            "closed_loop": encode_system(self.closed_loop), "order": self.order,
-            "selection": {"order": self.order, "criterion": "best validation fit (4.3), set-point following",
-                          "validation_fit": self.selected.validation_fit,
-                          "estimation_fit": self.selected.estimation_fit},
-            "table": [asdict(row) for row in self.rows], "arx": self.arx.to_dict(),
+            "closed_loop": encode_system(self.closed_loop), "order": self.order, "route": self.route,
+            "fit": self.fit, "route_reason": self.route_reason, "saturation": self.saturation,
+            "selection": {**self.selection, "order": self.order, "route": self.route, "fit": self.fit,
+                          "validation_fit": row.validation_fit, "estimation_fit": row.estimation_fit},
+            "table": [asdict(r) for r in self.rows], "model": model,
             "controller": self.controller.to_dict(), "validation": self.validation.to_dict(),
-            "route": self.route, "records": {"estimation": self.estimation, "validation": self.validation_record},
+            "records": {"estimation": self.estimation, "validation": self.validation_record},
+            "residuals": self.residuals.to_dict() if self.residuals else None,
+            "friction": self.friction.to_dict() if self.friction else None,
+            "uncertainty": {"grid": {"low": UNCERTAINTY_GRID[0], "high": UNCERTAINTY_GRID[1],
+                                     "points": UNCERTAINTY_GRID[2], "spacing": "log"},
+                            "nominal": "system",
+                            "plants": [{"label": label, "kind": kind, "system": encode_system(G)}
+                                       for label, kind, G in self.uncertainty]},
+            "advice": self.advice.to_dict() if self.advice else None,
+            "notes": list(self.notes), "warnings": list(self.warnings),
         }
+        if isinstance(self.model, ArxModel):
+            payload["arx"] = self.model.to_dict()
+        return payload
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "Identification":
+        model = data.get("model") or {"kind": "arx", **data["arx"]}
+        fields = {k: v for k, v in model.items() if k != "kind"}
+        fitted = ArxModel.from_dict(fields) if model["kind"] == "arx" else PolynomialModel.from_dict(fields)
+        selection = {k: v for k, v in data["selection"].items()
+                     if k not in ("order", "route", "fit", "validation_fit", "estimation_fit")}
         return cls(
             rows=tuple(OrderRow(**row) for row in data["table"]), order=data["order"],
             closed_loop=decode_system(data["closed_loop"], "plant 'closed_loop'"),
             plant_discrete=decode_system(data["plant_discrete"], "plant 'plant_discrete'"),
-            plant=decode_system(data["system"], "plant 'system'"), arx=ArxModel.from_dict(data["arx"]),
-            controller=PDController.from_dict(data["controller"]),
+            plant=decode_system(data["system"], "plant 'system'"), model=fitted,
+            controller=controller_from_dict(data["controller"], "plant 'controller'"),
             validation=SetpointFollowing.from_dict(data["validation"]), route=data["route"],
             estimation=data["records"]["estimation"], validation_record=data["records"]["validation"],
+            fit=data.get("fit", "arx"), selection=selection, route_reason=data.get("route_reason", ""),
+            saturation=dict(data.get("saturation", {})),
+            residuals=ResidualTest.from_dict(data["residuals"]) if data.get("residuals") else None,
+            friction=CoulombFriction.from_dict(data["friction"]) if data.get("friction") else None,
+            uncertainty=tuple((p["label"], p["kind"], decode_system(p["system"], "plant 'uncertainty'"))
+                              for p in data.get("uncertainty", {}).get("plants", [])),
+            advice=ExperimentAdvice.from_dict(data["advice"]) if data.get("advice") else None,
+            notes=tuple(data.get("notes", ())), warnings=tuple(data.get("warnings", ())),
         )
 
     def format_table(self) -> str:
-        """The order table in the layout of thesis Tables 4.1/4.2, with the selection."""
-        lines = [f"{'order':>5}  {'est. fit %':>10}  {'val. fit %':>10}  {'G states':>8}  {'stable':>6}",
-                 *(f"{r.order:>5}  {_percent(r.estimation_fit)}  {_percent(r.validation_fit)}  {r.plant_order:>8}  "
-                   f"{'yes' if r.stable else 'no':>6}" for r in self.rows)]
+        """The order table (cf. thesis Tables 4.1/4.2) with every criterion, and the selection."""
+        head = (f"{'route':>10} {'fit':>12} {'order':>5}  {'est. fit %':>10}  {'val. fit %':>10}  {'AIC':>10}  "
+                f"{'FPE':>9}  {'MDL':>10}  {'G states':>8}  {'stable':>6}")
+        lines = [head]
+        for r in self.rows:
+            mark = " <" if (r.order, r.route, r.fit) == (self.order, self.route, self.fit) else ""
+            lines.append(f"{r.route:>10} {r.fit:>12} {r.order:>5}  {_percent(r.estimation_fit)}  "
+                         f"{_percent(r.validation_fit)}  {r.aic:>10.4g}  {r.fpe:>9.3g}  {r.mdl:>10.4g}  "
+                         f"{r.plant_order:>8}  {'yes' if r.stable else 'no':>6}{mark}")
         row = self.selected
-        lines.append(f"selected: order {row.order} (best validation fit {row.validation_fit:.4f} %; "
-                     f"estimation fit {row.estimation_fit:.4f} %)")
+        lines.append(f"selected: order {row.order}, route {row.route}, fit {row.fit} ({self.selection.get('reason', '')}; "
+                     f"validation fit {row.validation_fit:.4f} %, estimation fit {_percent(row.estimation_fit).strip()} %)")
         return "\n".join(lines)
 
 
 def _percent(fit: float | None) -> str:
-    return f"{fit:>10.4f}" if fit is not None else f"{'unstable T':>10}"
+    return f"{fit:>10.4f}" if fit is not None else f"{'diverges':>10}"
 
 
-def record_controller(record: Record) -> PDController:
-    """The PD controller stored in a record's sidecar (field ``controller``)."""
+def record_controller(record: Record, parse=None):
+    """The controller stored in a record's sidecar (field ``controller``), PD gains or any LTI form."""
     if "controller" not in record.metadata:
         raise ConfigError(f"experiment '{record.name}': its sidecar has no field 'controller'; "
-                          "give the controller as kp,kd,fc")
-    return PDController.from_dict(record.metadata["controller"], where=f"sidecar of '{record.name}', field 'controller'")
+                          "give the controller as kp,kd,fc or a transfer function")
+    return controller_from_dict(record.metadata["controller"], f"sidecar of '{record.name}', field 'controller'",
+                                parse)
 
 
-def identify(estimation: Record, validation: Record, orders="3:15", controller: PDController | None = None,
-             *, route: str = "discrete") -> Identification:
-    """Identify the plant from closed-loop records (thesis ch. 4), see the module docstring.
+def _check_record(value, name: str) -> Record:
+    if isinstance(value, Record):
+        return value
+    if isinstance(value, (str, os.PathLike)):
+        raise ConfigError(f"'{name}': the path {os.fspath(value)!r}; expected a sysid.Record, read it with "
+                          "sysid.read_record(path)")
+    raise ConfigError(f"'{name}': {type(value).__name__}; expected a sysid.Record (read one with "
+                      "sysid.read_record(path))")
+
+
+def identify(estimation: Record, validation: Record, orders="3:15", controller=None, *, route: str = "auto",
+             select: str = "parsimony", tolerance: float = 0.5, fits=None, decimate: bool = True,
+             friction="auto", bootstrap: int = 0, seed: int = 0, dc_accuracy: float = 0.03) -> Identification:
+    """Identify the plant from closed-loop records, see the module docstring.
 
     Parameters
     ----------
     estimation, validation : Record
-        Square-wave estimation and varying-square validation experiments.
+        Estimation (e.g. square wave) and validation (varying square wave) experiments.
     orders : str or iterable of int
-        ARX orders, e.g. ``"3:15"``.
-    controller : PDController, optional
-        Default: the one in each record's sidecar.
-    route : {"discrete", "thesis"}
+        Orders of the sweep, e.g. ``"3:15"``.
+    controller : optional
+        PDController, LTIController, python-control system or controller record; default the
+        one in each record's sidecar.
+    route : str
+        One of :data:`ROUTES`.
+    select, tolerance : str, float
+        Selection rule (:data:`sysid.selection.SELECTION_RULES`) and the parsimony tolerance in
+        percentage points.
+    fits : sequence of str, optional
+        Kinds of fit among :data:`sysid.candidates.FITS`; default ARX and OE (the thesis route:
+        ARX only).
+    decimate : bool
+        Add fits on the record decimated to a sample time chosen from the loop's bandwidth
+        (indirect route), when that gives a factor of at least 2.
+    friction : "auto", "none" or float
+        Direct route: estimate a Coulomb friction level and add the fits with it, none, or a
+        given level (V).
+    bootstrap : int
+        Number of bootstrap re-identifications for the uncertainty set.
+    seed : int
+        Seed of the bootstrap.
+    dc_accuracy : float
+        Relative DC accuracy the experiment advice aims at.
 
     Returns
     -------
     Identification
     """
+    estimation, validation = _check_record(estimation, "estimation"), _check_record(validation, "validation")
+    options = _check_options(route, select, fits, friction, bootstrap)
+    orders = order_range(orders)
+    c_est = as_controller(controller) if controller is not None else record_controller(estimation)
+    c_val = as_controller(controller) if controller is not None else record_controller(validation)
+    sat_est, sat_val = detect_saturation(estimation.u), detect_saturation(validation.u)
+    routes, reason = _routes(route, sat_est, sat_val)
+    notes: list[str] = []
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always", IdentificationWarning)
+        pool, follow = _candidates(routes, options, estimation, validation, c_est, c_val, sat_val, orders, decimate,
+                                   notes)
+        rows = [_row(c, follow(c)) for c in pool]
+        if not any(r.validation_fit is not None for r, _ in rows):
+            raise DesignError(f"experiment '{estimation.name}': every candidate of orders {orders[0]}..{orders[-1]} "
+                              "diverges in simulation, so none can be validated; check the records (r, u, y "
+                              "columns), the controller and the orders")
+        chosen, follow_chosen, chosen_row, why = _select(pool, rows, select, tolerance, orders, notes)
+        _warn_fit_gap(chosen_row, controller, validation)
+        result = _assemble(rows, chosen, follow_chosen, c_est, estimation, validation, orders, select, tolerance,
+                           why, reason, sat_est, sat_val, pool, options, seed, dc_accuracy, notes)
+    caught = [str(w.message) for w in seen if issubclass(w.category, IdentificationWarning)]
+    for message in caught:
+        warnings.warn(message, IdentificationWarning, stacklevel=2)
+    return _with_warnings(result, caught)
+
+
+def _with_warnings(result: Identification, caught) -> Identification:
+    return replace(result, warnings=tuple(caught))
+
+
+def _check_options(route, select, fits, friction, bootstrap) -> dict:
     if route not in ROUTES:
         raise ConfigError(f"'route': {route!r}; expected one of {', '.join(ROUTES)}")
-    orders = order_range(orders)
-    c_est = controller or record_controller(estimation)
-    c_val = controller or record_controller(validation)
-    sweep = arx_sweep(estimation.y, estimation.r, orders, 1, dt=estimation.dt, name=estimation.name,
-                      labels=("y", "r"))
-    results = {}
-    for n in progress(orders, desc="orders", unit="order"):
-        results[n] = _one_order(sweep[n], c_est, c_val, estimation, validation, route)
-    candidates = [n for n in orders if results[n][0].validation_fit is not None]
-    if not candidates:
-        raise DesignError(f"experiment '{estimation.name}': every ARX closed loop of orders {orders[0]}..{orders[-1]} "
-                          "is unstable, so none can be validated; check the records (r, y columns) and the orders")
-    best = max(candidates, key=lambda n: results[n][0].validation_fit)
-    row, plant_d, plant, follow = results[best]
-    return Identification(tuple(results[n][0] for n in orders), best, sweep[best].model, plant_d, plant,
-                          sweep[best], c_est, follow, route, estimation.name, validation.name)
+    if select not in SELECTION_RULES:
+        raise ConfigError(f"'select': {select!r}; expected one of {', '.join(SELECTION_RULES)}")
+    if fits is not None:
+        fits = (fits,) if isinstance(fits, str) else tuple(fits)
+        bad = [f for f in fits if f not in FITS]
+        if bad or not fits:
+            raise ConfigError(f"'fits': {list(fits)!r}; expected some of {', '.join(FITS)}")
+    if not (friction in ("auto", "none") or (isinstance(friction, (int, float)) and not isinstance(friction, bool)
+                                             and math.isfinite(friction) and friction >= 0)):
+        raise ConfigError(f"'friction': {friction!r}; expected 'auto', 'none' or a level >= 0 in V")
+    if not isinstance(bootstrap, (int, np.integer)) or isinstance(bootstrap, bool) or bootstrap < 0:
+        raise ConfigError(f"'bootstrap': {bootstrap!r}; expected a number of re-identifications >= 0")
+    return {"fits": fits, "friction": friction, "bootstrap": int(bootstrap)}
 
 
-def _one_order(model: ArxModel, c_est, c_val, estimation, validation, route):
-    T = model.model
-    if route == "discrete":
-        recovery = indirect(T, c_est.discrete(estimation.dt))
-        plant_d = recovery.system
-        plant = d2c(plant_d, "zoh", negative_real="pair")
-        pairs = plant.nstates - plant_d.nstates
+def _routes(route, sat_est: Saturation, sat_val: Saturation) -> tuple[list[str], str]:
+    saturated = sat_est.saturated or sat_val.saturated
+    where = f"estimation record: {sat_est.describe()}; validation record: {sat_val.describe()}"
+    if route != "auto":
+        warn = " (the indirect method (4.1) is inconsistent under saturation)" \
+            if saturated and route in ("discrete", "thesis") else ""
+        return [route], f"route {route!r} given; {where}{warn}"
+    if saturated:
+        return ["direct", "projection"], (
+            f"{where}: the saturated loop is not T = GC/(1+GC), so the indirect method (4.1) is inconsistent; "
+            "fitted the direct route (u -> y, consistent under any feedback when the noise model holds, Ljung "
+            "sec. 13.4) and the projection route (Forssell & Ljung 2000, consistent under nonlinear feedback)")
+    return ["discrete"], (f"{where}: the loop stays linear, so the indirect method (4.1) on T(z) is consistent")
+
+
+def _candidates(routes, options, est, val, c_est, c_val, sat_val, orders, decimate, notes):
+    rails = sat_val.rails
+    Cd = control.ss(c_val.discrete(val.dt))
+
+    def follow(plant_d, friction):
+        if rails is None and friction is None and not is_stable(control.feedback(control.ss(plant_d) * Cd, 1)):
+            return None   # the linear loop diverges: nothing to score
+        return setpoint_following(plant_d, c_val, val, rails=rails, friction=friction)
+
+    pool: list[Candidate] = []
+    fits = options["fits"]
+    for route in routes:
+        if route == "discrete":
+            pool += _indirect(est, c_est, orders, fits or ("arx", "oe"), decimate, follow, notes)
+        elif route == "thesis":
+            pool += thesis_candidates(est, c_est, orders, notes)
+        elif route == "direct":
+            pool += _direct(est, orders, fits or ("arx", "oe"), options["friction"], notes)
+        else:
+            try:
+                found, _ = projection_candidates(est, orders, fits or ("oe",), notes, method=route)
+            except DataError as exc:
+                if len(routes) == 1:
+                    raise
+                notes.append(f"{route} route not fitted: {exc}")
+                found = []
+            pool += found
+
+    def follow_candidate(c):
+        return validate(c, follow)
+    return pool, follow_candidate
+
+
+def _indirect(est, c_est, orders, kinds, decimate, follow, notes):
+    pool = indirect_candidates(est, c_est, orders, kinds, notes)
+    if not decimate or not pool:
+        return pool
+    scored = [(validate(c, follow), c) for c in pool if c.closed_loop is not None and is_stable(c.closed_loop)]
+    scored = [(v.fit, c) for v, c in scored if v is not None]
+    if not scored:
+        return pool
+    preliminary = max(scored, key=lambda item: item[0])[1]
+    bandwidth = loop_bandwidth(preliminary.closed_loop)
+    factor = decimation_factor(bandwidth, est.dt, est.n)
+    notes.append(f"loop bandwidth {bandwidth:.4g} rad/s (from {preliminary.fit} order {preliminary.order}): "
+                 f"decimation factor {factor} (sample time {factor * est.dt:.4g} s)")
+    if factor >= 2:
+        pool += indirect_candidates(est, c_est, orders, [k for k in kinds if k != "bj"], notes, factor=factor)
+    return pool
+
+
+def _direct(est, orders, kinds, friction, notes):
+    pool = direct_candidates(est, orders, kinds, notes)
+    if friction == "none":
+        return pool
+    if friction == "auto":
+        reference = min(orders[len(orders) // 2], 8)
+        level, gain, _ = estimate_friction(est, reference)
+        notes.append(f"friction: level {level.level:.4g} V estimated by OE of order {reference} (loss {100 * gain:.1f} % "
+                     f"below no friction; refined per order), motion above {level.threshold:.3g} units/s")
+        if gain < _FRICTION_GAIN or level.level == 0:
+            return pool
     else:
-        T_s = d2c(control.ss(T), "zoh", negative_real="pair")
-        recovery = indirect(T_s, c_est.continuous())
-        plant = recovery.system
-        plant_d = control.c2d(plant, estimation.dt, "zoh")
-        pairs = T_s.nstates - model.na
-    follow, est_fit = None, None
-    if is_stable(T):
-        follow = setpoint_following(plant, c_val, validation)
-        est_fit = compare(T, estimation).fit
-    row = OrderRow(order=model.na, estimation_fit=est_fit, validation_fit=follow.fit if follow else None,
-                   plant_order=int(plant.nstates), stable=is_stable(plant), nyquist_pairs=int(pairs),
-                   residual=recovery.residual, loss=model.loss)
-    return row, plant_d, plant, follow
+        level = CoulombFriction(float(friction), motion(est.y, est.dt)[2])
+    # friction is modelled with the prediction-error fits only: ARX's equation error gains nothing from it
+    pem = [k for k in kinds if k != "arx"]
+    return pool + (direct_candidates(est, orders, pem, notes, friction=level) if pem else [])
+
+
+def _row(c: Candidate, follow: SetpointFollowing | None):
+    criteria = information_criteria(c.loss, c.n_parameters, c.rows)
+    test = _residual_test(c)
+    row = OrderRow(order=c.order, estimation_fit=c.estimation_fit, validation_fit=follow.fit if follow else None,
+                   plant_order=c.plant_order, stable=c.stable, nyquist_pairs=c.nyquist_pairs,
+                   residual=c.residual, loss=c.loss, route=c.route, fit=c.fit, dt=float(c.model.dt),
+                   parameters=c.n_parameters, aic=criteria["aic"], fpe=criteria["fpe"], mdl=criteria["mdl"],
+                   friction=c.friction.level if c.friction else None,
+                   whiteness=test.worst_autocorrelation if test else None,
+                   cross_correlation=test.worst_cross_correlation if test else None,
+                   independent=bool(test.independent) if test else False)
+    return row, follow
+
+
+def _select(pool, rows, select, tolerance, orders, notes):
+    """The selected candidate whose G(z) has a continuous preimage (else the next one by the rule)."""
+    table = [r for r, _ in rows]
+    excluded: set[int] = set()
+    while True:
+        usable = [r for k, r in enumerate(table) if k not in excluded]
+        try:
+            row, why = select_candidate(usable, select, tolerance, orders)
+        except DataError:
+            raise DesignError("no candidate plant has a continuous-time counterpart (inverse ZOH failed for "
+                              "every one); see the notes of the order table") from None
+        index = next(k for k, r in enumerate(table) if r is row and k not in excluded)
+        try:
+            pool[index].plant
+        except ModelError as exc:
+            notes.append(f"{row.route} {row.fit} order {row.order} not selectable: {exc}")
+            excluded.add(index)
+            continue
+        return pool[index], rows[index][1], row, why
+
+
+def _continuous(c: Candidate):
+    try:
+        return c.plant
+    except ModelError:
+        return None
+
+
+def _warn_fit_gap(row: OrderRow, controller, validation: Record) -> None:
+    if row.estimation_fit is None or row.validation_fit is None or row.estimation_fit - row.validation_fit < _FIT_GAP:
+        return
+    source = "the controller given" if controller is not None else \
+        f"the controller of the sidecar of '{validation.name}' ({validation.metadata.get('controller')})"
+    warnings.warn(f"the validation fit {row.validation_fit:.2f} % is far below the estimation fit "
+                  f"{row.estimation_fit:.2f} %: the plant does not carry over to '{validation.name}'; a likely cause "
+                  f"is {source} not being the one the rig ran (check its gains), or records of different rigs",
+                  IdentificationWarning, stacklevel=4)
+
+
+def _assemble(rows, chosen: Candidate, follow, c_est, est, val, orders, select, tolerance, why, reason,
+              sat_est, sat_val, pool, options, seed, dc_accuracy, notes) -> Identification:
+    closed = chosen.closed_loop if chosen.closed_loop is not None else \
+        control.feedback(chosen.plant_discrete * control.ss(c_est.discrete(est.dt)), 1)
+    uncertainty = [(f"{c.route} {c.fit} order {c.order}", "sweep", _continuous(c)) for c in pool
+                   if (c.route, c.fit) == (chosen.route, chosen.fit) and c is not chosen and c.stable]
+    uncertainty = [item for item in uncertainty if item[2] is not None]
+    uncertainty.append((f"{chosen.route} {chosen.fit} order {chosen.order}", "selected", chosen.plant))
+    boot = bootstrap_plants(chosen, c_est, est.dt, options["bootstrap"], seed)
+    uncertainty += [(f"bootstrap {k + 1}", "bootstrap", G) for k, G in enumerate(boot) if is_stable(G)]
+    if options["bootstrap"]:
+        notes.append(f"bootstrap: {len(boot)} of {options['bootstrap']} re-identifications formed a plant")
+    try:
+        advice = advise_experiment(chosen.plant, dc_accuracy=dc_accuracy, dt=est.dt, setpoint=est.r)
+    except ModelError as exc:   # an unstable or integrating plant has no DC gain to advise on
+        advice = None
+        notes.append(f"no experiment advice: {exc}")
+    selection = {"rule": select, "tolerance": tolerance, "reason": why, "orders": f"{orders[0]}:{orders[-1]}"}
+    saturation = {"estimation": sat_est.to_dict(), "validation": sat_val.to_dict()}
+    return Identification(
+        rows=tuple(r for r, _ in rows), order=chosen.order, closed_loop=closed, plant_discrete=chosen.plant_discrete,
+        plant=chosen.plant, model=chosen.model, controller=c_est, validation=follow, route=chosen.route,
+        estimation=est.name, validation_record=val.name, fit=chosen.fit, selection=selection, route_reason=reason,
+        saturation=saturation, residuals=_residual_test(chosen), friction=chosen.friction,
+        uncertainty=tuple(uncertainty), advice=advice, notes=tuple(notes))
+
+
+def _residual_test(c: Candidate) -> ResidualTest | None:
+    model = c.model
+    if isinstance(model, ArxModel):
+        e = scipy.signal.lfilter(model.a, [1.0], c.y) - scipy.signal.lfilter(np.r_[np.zeros(model.nk), model.b],
+                                                                            [1.0], c.x)
+        e = e[max(model.na, model.nb + model.nk - 1):]
+        x = c.x[c.x.size - e.size:]
+    else:
+        e, x = pem_residuals(model, c.y, c.x), c.x
+    name = "r" if c.closed_loop is not None else ("u_r" if c.route in ("projection", "two-stage") else "u")
+    try:
+        return residual_test(e, x, first_cross_lag=0 if name == "r" else 1, input=name)
+    except DataError:
+        return None

@@ -1,10 +1,10 @@
 """The virtual rig: a closed-loop position experiment on a simulated link whose truth is known.
 
 The loop is that of the thesis's rig (sec. 3.3, 4.2): a DSP samples the encoder every ``dt``,
-runs the digital PD controller and writes the command to a DAC that holds it until the next
-sample. Between samples the plant evolves in continuous time, so the plant is discretized
+runs the digital controller (the PD controller (4.2) or any LTI controller) and writes the
+command to a DAC that holds it until the next sample. Between samples the plant evolves in continuous time, so the plant is discretized
 *exactly* by zero-order hold; the controller is the digital one of
-:class:`~sysid.controller.PDController`. Optional non-idealities, each off by default:
+:class:`~sysid.controller.PDController` or :class:`~sysid.controller.LTIController`. Optional non-idealities, each off by default:
 
 - measurement noise, Gaussian, standard deviation ``noise_std`` (deg), seeded;
 - encoder quantization to multiples of ``quantum`` (deg), applied after the noise;
@@ -26,7 +26,7 @@ import numpy as np
 from ilcbase.errors import ConfigError, ModelError
 from ilcbase.lti import as_statespace, check_siso, is_continuous
 
-from .controller import PDController
+from .controller import LTIController, PDController
 from .excitation import settling_time
 from .record import UNITS, Record
 
@@ -35,14 +35,14 @@ __all__ = ["VirtualRig"]
 
 @dataclass(frozen=True)
 class VirtualRig:
-    """A simulated link under digital PD control.
+    """A simulated link under digital control (PD or any LTI controller).
 
     Attributes
     ----------
     plant : TransferFunction or StateSpace
         Continuous, strictly proper SISO plant from DAC voltage (V) to position (deg), the truth.
-    controller : PDController
-        Gains of (4.2) and the DSP's discretization.
+    controller : PDController or LTIController
+        Gains of (4.2), or any proper LTI controller, and the DSP's discretization.
     dt : float
         Sample time (s); the thesis's rig runs at 4 ms.
     noise_std, quantum, saturation, friction : float
@@ -74,8 +74,9 @@ class VirtualRig:
         if np.any(np.asarray(as_statespace(plant).D) != 0):
             raise ModelError("'plant': has direct feedthrough; expected a strictly proper plant "
                              "(the encoder reads the position before the new command acts)")
-        if not isinstance(self.controller, PDController):
-            raise ConfigError(f"'controller': {type(self.controller).__name__}; expected a PDController")
+        if not isinstance(self.controller, (PDController, LTIController)):
+            raise ConfigError(f"'controller': {type(self.controller).__name__}; expected a PDController or an "
+                              "LTIController")
         for name in ("dt", "noise_std", "quantum", "saturation", "friction", "stiction_velocity"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and value >= 0 and not math.isnan(value)):

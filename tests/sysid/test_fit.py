@@ -1,4 +1,4 @@
-"""Fit (4.3) and compare with MATLAB semantics (simulation from the input, zero initial state)."""
+"""Fit (4.3) and compare with MATLAB semantics (simulation from the input; initial state estimated or zero)."""
 
 import control
 import numpy as np
@@ -41,7 +41,7 @@ def test_compare_simulates_from_the_input_not_one_step_ahead():
     assert compare(T, rec).fit == pytest.approx(100.0, abs=1e-9)
     # a model with the right one-step structure but another gain is penalised over the whole run
     wrong = control.tf([0.0, 0.05, 0.03 * 1.1], [1.0, -1.2, 0.4], 0.004)
-    result = compare(wrong, rec)
+    result = compare(wrong, rec, initial="zero")
     expected = fit_percent(rec.y, scipy.signal.lfilter([0.0, 0.05, 0.033], [1.0, -1.2, 0.4], rec.r))
     assert result.fit == pytest.approx(expected, rel=1e-12)
     y, r = rec.y, rec.r
@@ -75,3 +75,50 @@ def test_compare_input_column():
     T = control.tf([0.05], [1.0, -0.9], 0.004)
     with pytest.raises(DataError, match=r"compare: input 'x'; expected 'r' \(closed loop\) or 'u' \(plant\)"):
         compare(T, _record(T), input="x")
+
+
+def test_compare_estimates_the_initial_state_as_matlab_does():
+    T = control.tf([0.0, 0.05, 0.03], [1.0, -1.2, 0.4], 0.004)
+    rec = _record(T)
+    # the same record, but it starts from a state away from rest: the free response is added
+    x0 = np.array([3.0, -2.0])
+    ss = control.ss(T)
+    free = np.array([(np.asarray(ss.C) @ np.linalg.matrix_power(np.asarray(ss.A), k) @ x0).item()
+                     for k in range(rec.n)])
+    moved = Record(rec.t, rec.r, rec.u, rec.y + free, rec.dt, name="moved.csv")
+    estimated = compare(T, moved)
+    assert estimated.initial == "estimate"
+    # the output is linear in x0, so least squares recovers it exactly (noise-free data)
+    assert estimated.fit == pytest.approx(100.0, abs=1e-7)
+    np.testing.assert_allclose(estimated.x0, x0, rtol=1e-8)
+    from_rest = compare(T, moved, initial="zero")   # from rest, the start is missed
+    assert from_rest.fit == pytest.approx(fit_percent(moved.y, simulate(T, moved.r)), rel=1e-12)
+    assert from_rest.fit < 99.9
+    # fitted on the first 50 samples only, the same x0 (it is identifiable from a few samples)
+    np.testing.assert_allclose(compare(T, moved, window=50).x0, x0, rtol=1e-8)
+    back = Comparison.from_dict(estimated.to_dict())
+    assert back.to_dict() == estimated.to_dict()
+
+
+def test_compare_option_errors():
+    T = control.tf([0.05], [1.0, -0.9], 0.004)
+    rec = _record(T)
+    with pytest.raises(DataError, match=r"compare: initial 'e'; expected 'estimate' or 'zero'"):
+        compare(T, rec, initial="e")
+    with pytest.raises(DataError, match=r"compare: window 0; expected a number of samples in 1..400"):
+        compare(T, rec, window=0)
+
+
+def test_state_space_simulation_matches_stepping_the_recursion():
+    # the doubling Krylov + FFT convolution must give what x(k+1) = A x + B u gives, also for a
+    # slow pole near z = 1 (a loop slow against its sample rate)
+    rng = np.random.default_rng(3)
+    sys = control.ss(control.tf([0.0, 2e-4, -1.9e-4], np.poly([0.999, 0.9, 0.5]), 0.004))
+    u = rng.standard_normal(3000)
+    A, B, C, D = (np.asarray(M) for M in (sys.A, sys.B, sys.C, sys.D))
+    x, stepped = np.zeros(A.shape[0]), np.empty(u.size)
+    for k, uk in enumerate(u):
+        stepped[k] = (C @ x).item() + D.item() * uk
+        x = A @ x + B[:, 0] * uk
+    # relative to the output's size: FFT convolution rounds at eps * sum|h| |u|
+    np.testing.assert_allclose(simulate(sys, u), stepped, rtol=0, atol=1e-10 * np.max(np.abs(stepped)))
