@@ -247,9 +247,9 @@ def direct_candidates(record: Record, orders, kinds, notes, *, friction: Coulomb
     return _plant_candidates("direct", record, record.u, orders, kinds, notes, "u", friction)
 
 
-def projection_candidates(record: Record, orders, kinds, notes, *, method: str = "projection"):
+def projection_candidates(record: Record, orders, kinds, notes, *, method: str = "projection", projection=None):
     """Plant fits from the part of u explained by r (Forssell & Ljung 2000; Van den Hof & Schrama 1993)."""
-    projection = project_input(record.u, record.r, method=method)
+    projection = projection or project_input(record.u, record.r, method=method)
     notes.append(f"{method}: FIR of r with lags {projection.lags} explains u to {projection.fit:.2f} % (4.3)")
     return _plant_candidates(method, record, projection.uhat, orders, kinds, notes, "u_r"), projection
 

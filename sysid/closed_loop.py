@@ -25,10 +25,11 @@ import numpy as np
 
 from ilcbase.artifacts import decode_system, encode_system
 from ilcbase.errors import ModelError
-from ilcbase.lti import as_statespace, check_siso, freqresp, is_continuous, sample_time
+from ilcbase.lti import check_siso, freqresp, is_continuous, sample_time
 
 from ._minimal import balanced_minimal
 from .arx import ArxModel, arx
+from .fit import _matrices
 from .record import Record
 
 __all__ = ["IndirectResult", "indirect", "direct"]
@@ -96,7 +97,7 @@ def indirect(T, C) -> IndirectResult:
     if is_continuous(T) != is_continuous(C) or not math.isclose(sample_time(T), sample_time(C), rel_tol=1e-9):
         raise ModelError(f"'C': sample time {sample_time(C)} s but 'T' has {sample_time(T)} s; expected the same "
                          "domain (for a discrete T use the digital controller the experiment ran)")
-    Ts, Cs = as_statespace(T, "T"), as_statespace(C, "C")
+    Ts, Cs = _realization(T), _realization(C)
     d_t, d_c = float(Ts.D[0, 0]), float(Cs.D[0, 0])
     if math.isclose(d_t, 1.0, abs_tol=1e-12):
         raise ModelError("'T': feedthrough 1 makes 1 - T strictly proper, so T/(1-T) is improper; "
@@ -118,6 +119,13 @@ def direct(record: Record, order: int, *, nk: int = 1) -> ArxModel:
     with measurement noise (module docstring).
     """
     return arx(record.y, record.u, order, order, nk, dt=record.dt, name=record.name, labels=("y", "u"))
+
+
+def _realization(sys) -> control.StateSpace:
+    """A state-space form; a transfer function by its observable canonical realization (fast)."""
+    if isinstance(sys, control.StateSpace):
+        return sys
+    return control.ss(*_matrices(sys), sys.dt)
 
 
 def _positive_unity_feedback(T: control.StateSpace, d: float) -> control.StateSpace:

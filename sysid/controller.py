@@ -20,6 +20,7 @@ Sidecar forms::
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import asdict, dataclass
 from typing import Any, Callable, Mapping
@@ -111,7 +112,7 @@ class PDController:
 
     def discrete(self, dt: float) -> control.TransferFunction:
         """C(z), the controller as the DSP runs it at sample time ``dt``."""
-        return digital_controller(self.continuous(), dt, self.discretization)
+        return _discrete_pd(self, float(dt))
 
     def to_dict(self) -> dict[str, Any]:
         return {"type": "pd", **asdict(self)}
@@ -141,6 +142,12 @@ class PDController:
         if len(values) != 3:
             raise ConfigError(f"'--controller': {text!r}; expected three numbers kp,kd,fc such as 1.5,0.1,30")
         return cls(*values, discretization=discretization)
+
+
+@functools.lru_cache(maxsize=64)
+def _discrete_pd(pd: PDController, dt: float) -> control.TransferFunction:
+    # a sweep asks for the same digital controller for every candidate: discretize it once
+    return digital_controller(pd.continuous(), dt, pd.discretization)
 
 
 @dataclass(frozen=True, eq=False)
@@ -187,7 +194,10 @@ class LTIController:
 
     def discrete(self, dt: float) -> control.TransferFunction:
         """C(z) as the DSP ran it at sample time ``dt``."""
-        return digital_controller(self.system, dt, self.discretization)
+        cache = self.__dict__.setdefault("_discrete", {})
+        if dt not in cache:
+            cache[dt] = digital_controller(self.system, dt, self.discretization)
+        return cache[dt]
 
     def to_dict(self) -> dict[str, Any]:
         record = {"type": "lti", "system": encode_system(self.system), "discretization": self.discretization}

@@ -61,10 +61,41 @@ def simulate(sys, u) -> np.ndarray:
         raise ModelError("'model': continuous; expected a discrete system (sample it with c2d first)")
     u = np.asarray(u, dtype=float)
     if isinstance(sys, control.TransferFunction):
-        num, den = np.asarray(sys.num[0][0], float), np.asarray(sys.den[0][0], float)
-        width = max(num.size, den.size)
-        return scipy.signal.lfilter(np.pad(num, (width - num.size, 0)), np.pad(den, (width - den.size, 0)), u)
-    return _step_ss(*(np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D)), u)
+        num, den = _coefficients(sys)
+        return scipy.signal.lfilter(num, den, u)
+    return _step_ss(*_matrices(sys), u)
+
+
+def _coefficients(sys) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator of a SISO transfer function, padded to one length."""
+    num, den = np.asarray(sys.num[0][0], float), np.asarray(sys.den[0][0], float)
+    width = max(num.size, den.size)
+    return np.pad(num, (width - num.size, 0)), np.pad(den, (width - den.size, 0))
+
+
+def _matrices(sys):
+    """(A, B, C, D) of a discrete SISO system as float arrays.
+
+    A transfer function gets its observable canonical realization straight from its
+    coefficients (what python-control's conversion gives, without its minimal-realization
+    pass, which costs milliseconds per model in a sweep of dozens of candidates).
+    """
+    if isinstance(sys, control.StateSpace):
+        return tuple(np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
+    num, den = _coefficients(sys)
+    lead = np.flatnonzero(den)[0]
+    num, den = num[lead:] / den[lead], den[lead:] / den[lead]
+    n = den.size - 1
+    d = num[0]
+    A = np.zeros((n, n))
+    if n:
+        A[:, 0] = -den[1:]
+        A[:-1, 1:] = np.eye(n - 1)
+    B = (num[1:] - d * den[1:]).reshape(n, 1)
+    C = np.zeros((1, n))
+    if n:
+        C[0, 0] = 1.0
+    return A, B, C, np.array([[d]])
 
 
 def _step_ss(A, B, C, D, u):
@@ -106,7 +137,8 @@ class Comparison:
     initial : {"estimate", "zero"}
         How the initial state was chosen.
     x0 : ndarray
-        The initial state used, in the coordinates of ``control.ss(model)`` (zeros for "zero").
+        The initial state used, in the coordinates of the model's realization (a state-space
+        model's own; a transfer function's observable canonical form); zeros for "zero".
     """
 
     fit: float
@@ -174,8 +206,8 @@ def _compare_signal(model, y, x, initial: str = "estimate") -> float | None:
 
 def _with_initial_state(model, y, y_rest, window):
     """y_rest + Gamma x0 with x0 the least-squares fit of y - y_rest over the first ``window`` samples."""
-    ss = control.ss(model)
-    A, C = np.asarray(ss.A, float), np.asarray(ss.C, float)[0]
+    A, _, C, _ = _matrices(model)
+    C = C[0]
     n = A.shape[0]
     if n == 0:
         return y_rest, np.zeros(0)

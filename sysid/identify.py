@@ -48,6 +48,7 @@ from .experiment import ExperimentAdvice, advise_experiment
 from .friction import CoulombFriction, Saturation, detect_saturation, motion
 from .pem import PolynomialModel, pem_residuals
 from .record import Record
+from .twostage import project_input
 from .selection import SELECTION_RULES, ResidualTest, information_criteria, residual_test, select_candidate
 from .validation import SetpointFollowing, setpoint_following
 
@@ -58,6 +59,8 @@ ROUTES = ("auto", "discrete", "thesis", "direct", "projection", "two-stage")
 _FIT_GAP = 10.0
 # Friction is kept as a candidate when it lowers the fit's loss by at least this fraction.
 _FRICTION_GAIN = 0.01
+# Beside the direct route, the projection route is fitted only if r explains u to this fit (4.3).
+_PROJECTION_FIT = 90.0
 UNCERTAINTY_GRID = (1e-2, 1e4, 400)   # rad/s, points: where the uncertainty set's responses are stored
 
 
@@ -94,7 +97,9 @@ class OrderRow:
         Largest residual auto-correlation (lags 1..25) and cross-correlation with the input,
         relative to the 99 % band (above 1: outside).
     independent : bool
-        Whether the cross-correlation stays inside the band (:mod:`sysid.selection`).
+        Ljung's portmanteau test of the cross-correlation at 99 % (:mod:`sysid.selection`).
+    cross_statistic, cross_threshold : float or None
+        N sum r_eu(k)^2 and its 99 % chi^2 quantile, used by the parsimony rule.
     """
 
     order: int
@@ -116,6 +121,8 @@ class OrderRow:
     whiteness: float | None = None
     cross_correlation: float | None = None
     independent: bool = False
+    cross_statistic: float | None = None
+    cross_threshold: float | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -340,7 +347,7 @@ def identify(estimation: Record, validation: Record, orders="3:15", controller=N
                               "diverges in simulation, so none can be validated; check the records (r, u, y "
                               "columns), the controller and the orders")
         chosen, follow_chosen, chosen_row, why = _select(pool, rows, select, tolerance, orders, notes)
-        _warn_fit_gap(chosen_row, controller, validation)
+        _warn_fit_gap(chosen_row, controller, estimation, validation)
         result = _assemble(rows, chosen, follow_chosen, c_est, estimation, validation, orders, select, tolerance,
                            why, reason, sat_est, sat_val, pool, options, seed, dc_accuracy, notes)
     caught = [str(w.message) for w in seen if issubclass(w.category, IdentificationWarning)]
@@ -388,11 +395,8 @@ def _routes(route, sat_est: Saturation, sat_val: Saturation) -> tuple[list[str],
 
 def _candidates(routes, options, est, val, c_est, c_val, sat_val, orders, decimate, notes):
     rails = sat_val.rails
-    Cd = control.ss(c_val.discrete(val.dt))
 
     def follow(plant_d, friction):
-        if rails is None and friction is None and not is_stable(control.feedback(control.ss(plant_d) * Cd, 1)):
-            return None   # the linear loop diverges: nothing to score
         return setpoint_following(plant_d, c_val, val, rails=rails, friction=friction)
 
     pool: list[Candidate] = []
@@ -405,14 +409,7 @@ def _candidates(routes, options, est, val, c_est, c_val, sat_val, orders, decima
         elif route == "direct":
             pool += _direct(est, orders, fits or ("arx", "oe"), options["friction"], notes)
         else:
-            try:
-                found, _ = projection_candidates(est, orders, fits or ("oe",), notes, method=route)
-            except DataError as exc:
-                if len(routes) == 1:
-                    raise
-                notes.append(f"{route} route not fitted: {exc}")
-                found = []
-            pool += found
+            pool += _projection(est, orders, fits or ("oe",), route, len(routes) == 1, notes)
 
     def follow_candidate(c):
         return validate(c, follow)
@@ -433,8 +430,28 @@ def _indirect(est, c_est, orders, kinds, decimate, follow, notes):
     notes.append(f"loop bandwidth {bandwidth:.4g} rad/s (from {preliminary.fit} order {preliminary.order}): "
                  f"decimation factor {factor} (sample time {factor * est.dt:.4g} s)")
     if factor >= 2:
-        pool += indirect_candidates(est, c_est, orders, [k for k in kinds if k != "bj"], notes, factor=factor)
+        # OE carries the decimated record (ARX's bias is what decimation is there to avoid); BJ's
+        # noise model would describe the anti-alias filter's colouring, not the rig's noise
+        decimated = ["oe"] if "oe" in kinds else [k for k in kinds if k != "bj"]
+        pool += indirect_candidates(est, c_est, orders, decimated, notes, factor=factor)
     return pool
+
+
+def _projection(est, orders, kinds, method, alone, notes):
+    """The projection or two-stage route; offered beside others only when r explains u well."""
+    try:
+        projection = project_input(est.u, est.r, method=method)
+    except DataError as exc:
+        if alone:
+            raise
+        notes.append(f"{method} route not fitted: {exc}")
+        return []
+    if not alone and projection.fit < _PROJECTION_FIT:
+        notes.append(f"{method} route not fitted: the FIR of r explains u to {projection.fit:.2f} % only (below "
+                     f"{_PROJECTION_FIT:g} %), so its plant would be fitted to an input far from the rig's; "
+                     "longer records (more periods of the set-point) help")
+        return []
+    return projection_candidates(est, orders, kinds, notes, method=method, projection=projection)[0]
 
 
 def _direct(est, orders, kinds, friction, notes):
@@ -465,7 +482,9 @@ def _row(c: Candidate, follow: SetpointFollowing | None):
                    friction=c.friction.level if c.friction else None,
                    whiteness=test.worst_autocorrelation if test else None,
                    cross_correlation=test.worst_cross_correlation if test else None,
-                   independent=bool(test.independent) if test else False)
+                   independent=bool(test.independent) if test else False,
+                   cross_statistic=test.cross_statistic if test else None,
+                   cross_threshold=test.cross_threshold if test else None)
     return row, follow
 
 
@@ -497,11 +516,16 @@ def _continuous(c: Candidate):
         return None
 
 
-def _warn_fit_gap(row: OrderRow, controller, validation: Record) -> None:
+def _warn_fit_gap(row: OrderRow, controller, estimation: Record, validation: Record) -> None:
     if row.estimation_fit is None or row.validation_fit is None or row.estimation_fit - row.validation_fit < _FIT_GAP:
         return
-    source = "the controller given" if controller is not None else \
-        f"the controller of the sidecar of '{validation.name}' ({validation.metadata.get('controller')})"
+    if controller is not None:
+        source = f"the controller given ({as_controller(controller).to_dict()})"
+    else:
+        c_est, c_val = (r.metadata.get("controller") for r in (estimation, validation))
+        same = "the same controller" if c_est == c_val else "different controllers"
+        source = (f"the controller of the sidecars ({same}: '{estimation.name}' has {c_est}, '{validation.name}' "
+                  f"has {c_val})")
     warnings.warn(f"the validation fit {row.validation_fit:.2f} % is far below the estimation fit "
                   f"{row.estimation_fit:.2f} %: the plant does not carry over to '{validation.name}'; a likely cause "
                   f"is {source} not being the one the rig ran (check its gains), or records of different rigs",

@@ -19,9 +19,11 @@ Selection rules (``select``):
   percentage points (0.5) of the best. Validation fits of neighbouring orders differ by
   hundredths of a point once the model is good; taking the best alone picks the top of the
   range on noisy data (a third-order plant became a 17-state model). Among those, only models
-  whose residuals pass the independence test below are taken (when any does): residuals
-  correlated with past inputs are input dynamics the model leaves out (Ljung sec. 16.6), which
-  a set-point-following fit cannot see where the records do not excite them.
+  whose residuals are no more correlated with the input than the best of their kind allows are
+  taken: residuals correlated with past inputs are input dynamics the model leaves out (Ljung
+  sec. 16.6), which a set-point-following fit cannot see where the records do not excite them.
+  The test is relative, N sum r_eu^2 <= (lowest of the kind) + the 99 % quantile of chi^2,
+  because a quantized encoder leaves a floor of correlation that no order removes.
 - ``"fit"``: the best validation fit (the thesis's choice in Tables 4.1/4.2).
 - ``"aic"``, ``"mdl"``, ``"fpe"``: the criterion's minimum.
 
@@ -31,8 +33,11 @@ beyond the range might be better.
 
 Residual tests (Ljung sec. 16.6; MATLAB ``resid``): the normalized auto-correlation of the
 residuals r_ee(k), k = 1..M, and their cross-correlation with the input r_eu(k), k = k0..M
-(input before residual), against the 99 % band +-2.576/sqrt(N) of white residuals
-uncorrelated with the input.
+(input before residual). Each is shown against the 99 % band +-2.576/sqrt(N) of white
+residuals uncorrelated with the input (MATLAB's plot); the pass/fail decision is Ljung's
+portmanteau test, N sum_k r(k)^2 below the 99 % quantile of chi^2 with as many degrees of
+freedom as lags (eqs. 16.67-16.69): with 26 lags, "every lag inside its 99 % band" would
+reject a perfect model one time in four.
 """
 
 from __future__ import annotations
@@ -43,6 +48,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 import numpy as np
+import scipy.stats
 
 from ilcbase.errors import ConfigError, DataError
 
@@ -73,7 +79,8 @@ def select_candidate(rows: Sequence[Any], select: str = "parsimony", tolerance: 
     ----------
     rows : sequence
         Objects with ``order``, ``fit``, ``validation_fit`` (None when not validated),
-        ``stable``, ``aic``, ``fpe``, ``mdl`` and ``independent`` (the residual test).
+        ``stable``, ``aic``, ``fpe``, ``mdl``, ``cross_statistic`` and ``cross_threshold`` (the
+        residual test, None when it could not be made).
     select : str
         One of :data:`SELECTION_RULES`.
     tolerance : float
@@ -101,16 +108,27 @@ def select_candidate(rows: Sequence[Any], select: str = "parsimony", tolerance: 
         chosen, reason = top, f"best validation fit (4.3), {best:.4f} %"
     elif select == "parsimony":
         pool = [r for r in same if r.validation_fit >= best - tolerance]
-        independent = [r for r in pool if getattr(r, "independent", False)]
-        chosen = _prefer_stable(independent or pool, key=lambda r: (r.order, -r.validation_fit))
+        explained = _explained(pool, same)
+        chosen = _prefer_stable(explained or pool, key=lambda r: (r.order, -r.validation_fit))
         reason = (f"fit {label} has the best validation fit ({best:.4f} %); its lowest order within {tolerance:g} "
-                  "points of it" + (" whose residuals are uncorrelated with the input (99 %)" if independent
-                                    else "; none passed the residual test"))
+                  "points of it" + (" whose residuals are no more correlated with the input than its best order's "
+                                    "(99 %)" if explained else "; no residual test available"))
     else:
         chosen = _prefer_stable(same, key=lambda r: getattr(r, select))
         reason = f"fit {label} has the best validation fit ({best:.4f} %); its lowest {select.upper()}"
     _warn_at_edge(chosen, orders)
     return chosen, reason
+
+
+def _explained(pool, same):
+    """Rows of ``pool`` whose residual-input correlation is within the 99 % quantile of the kind's lowest."""
+    stats = [getattr(r, "cross_statistic", None) for r in same]
+    stats = [v for v in stats if v is not None and math.isfinite(v)]
+    if not stats:
+        return []
+    floor = min(stats)
+    return [r for r in pool if getattr(r, "cross_statistic", None) is not None
+            and r.cross_statistic <= floor + r.cross_threshold]
 
 
 def _prefer_stable(pool, key):
@@ -151,7 +169,11 @@ class ResidualTest:
     input : str
         Name of the input column the residuals are tested against.
     white, independent : bool
-        Whether every auto- (cross-) correlation lies inside the band.
+        Ljung's portmanteau tests at 99 % (module docstring).
+    auto_statistic, cross_statistic : float
+        N sum r_ee(k)^2 and N sum r_eu(k)^2.
+    auto_threshold, cross_threshold : float
+        The 99 % quantiles of chi^2 they are compared with.
     """
 
     lags: np.ndarray
@@ -162,6 +184,10 @@ class ResidualTest:
     input: str
     white: bool
     independent: bool
+    auto_statistic: float = math.nan
+    cross_statistic: float = math.nan
+    auto_threshold: float = math.nan
+    cross_threshold: float = math.nan
 
     @property
     def worst_autocorrelation(self) -> float:
@@ -176,15 +202,19 @@ class ResidualTest:
         return {"lags": self.lags.tolist(), "autocorrelation": self.autocorrelation.tolist(),
                 "cross_lags": self.cross_lags.tolist(), "cross_correlation": self.cross_correlation.tolist(),
                 "bound": self.bound, "input": self.input, "white": self.white, "independent": self.independent,
+                "auto_statistic": self.auto_statistic, "cross_statistic": self.cross_statistic,
+                "auto_threshold": self.auto_threshold, "cross_threshold": self.cross_threshold,
                 "worst_autocorrelation": self.worst_autocorrelation,
                 "worst_cross_correlation": self.worst_cross_correlation}
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "ResidualTest":
         arrays = {k: np.asarray(data[k], float) for k in ("autocorrelation", "cross_correlation")}
+        stats = {k: float(data.get(k, math.nan)) for k in ("auto_statistic", "cross_statistic", "auto_threshold",
+                                                             "cross_threshold")}
         return cls(lags=np.asarray(data["lags"], int), cross_lags=np.asarray(data["cross_lags"], int),
                    bound=float(data["bound"]), input=data["input"], white=bool(data["white"]),
-                   independent=bool(data["independent"]), **arrays)
+                   independent=bool(data["independent"]), **arrays, **stats)
 
 
 def residual_test(residuals, inputs, *, lags: int = 25, first_cross_lag: int = 0,
@@ -217,5 +247,7 @@ def residual_test(residuals, inputs, *, lags: int = 25, first_cross_lag: int = 0
     ck = np.arange(first_cross_lag, lags + 1)
     cross = np.array([e[j:] @ x[:n - j] for j in ck]) / math.sqrt(ree0 * rxx0)
     bound = _Z99 / math.sqrt(n)
-    return ResidualTest(k, auto, ck, cross, bound, input, bool(np.all(np.abs(auto) <= bound)),
-                        bool(np.all(np.abs(cross) <= bound)))
+    q_auto, q_cross = (float(scipy.stats.chi2.ppf(0.99, m)) for m in (auto.size, cross.size))
+    s_auto, s_cross = float(n * auto @ auto), float(n * cross @ cross)
+    return ResidualTest(k, auto, ck, cross, bound, input, s_auto <= q_auto, s_cross <= q_cross,
+                        s_auto, s_cross, q_auto, q_cross)

@@ -20,11 +20,11 @@ from typing import Any, Mapping
 import control
 import numpy as np
 
-from ilcbase.errors import ModelError
+from ilcbase.errors import DataError, ModelError
 from ilcbase.lti import as_statespace, check_siso, is_continuous, sample_time
 
 from .controller import LTIController, PDController, digital_controller
-from .fit import fit_percent, simulate
+from .fit import _matrices, _step_ss, fit_percent
 from .friction import CoulombFriction
 from .record import Record
 
@@ -101,11 +101,28 @@ def setpoint_following(G, controller, record: Record, *, rails: tuple[float, flo
     Cd = controller.discrete(dt) if isinstance(controller, (PDController, LTIController)) \
         else digital_controller(controller, dt)
     if rails is None and (friction is None or friction.level == 0):
-        yhat = simulate(control.feedback(as_statespace(Gd, "G") * control.ss(Cd), 1), record.r)
+        A, B, C, D = _closed_loop(Gd, Cd)
+        radius = float(np.max(np.abs(np.linalg.eigvals(A)), initial=0.0))
+        if radius >= 1.0:
+            raise DataError(f"set-point following on '{record.name}': the loop of 'G' and the controller is unstable "
+                            f"(closed-loop pole of modulus {radius:.6g}); its simulation diverges")
+        yhat = _step_ss(A, B, C, D, np.asarray(record.r, float))
     else:
         yhat = _nonlinear_loop(Gd, Cd, record.r, rails, friction, dt)
     return SetpointFollowing(fit_percent(record.y, yhat), yhat, record.name, np.asarray(record.y, float),
                              np.asarray(record.r, float), float(dt))
+
+
+def _closed_loop(G, K):
+    """(A, B, C, D) of the unity feedback loop of plant G and controller K, set-point to output."""
+    A, B, C, D = _matrices(G)
+    Ak, Bk, Ck, Dk = _matrices(K)
+    g = 1.0 / (1.0 + float(D[0, 0]) * float(Dk[0, 0]))
+    # u = Ck xk + Dk (r - y), y = C x + D u  ->  y = g (C x + D Ck xk + D Dk r)
+    Acl = np.block([[A - g * Dk[0, 0] * B @ C, g * B @ Ck], [-g * Bk @ C, Ak - g * float(D[0, 0]) * Bk @ Ck]])
+    Bcl = np.vstack([g * Dk[0, 0] * B, g * Bk])
+    Ccl = g * np.hstack([C, float(D[0, 0]) * Ck])
+    return Acl, Bcl, Ccl, np.array([[g * float(D[0, 0]) * float(Dk[0, 0])]])
 
 
 def _nonlinear_loop(Gd, Cd, r, rails, friction, dt) -> np.ndarray:
@@ -173,8 +190,7 @@ def _ss_loop(G, C, r, low, high, level, threshold, inv_dt):
     if abs(float(D[0, 0])) > 0:
         raise ModelError("'G': has direct feedthrough, so the loop with saturation is algebraic; expected a "
                          "strictly proper plant")
-    K = control.ss(C)
-    Ak, Bk, Ck, Dk = (np.asarray(M, dtype=float) for M in (K.A, K.B, K.C, K.D))
+    Ak, Bk, Ck, Dk = _matrices(C)
     b, c, bk, ck, dk = B[:, 0], Cm[0], Bk[:, 0], Ck[0], float(Dk[0, 0])
     x, xk = np.zeros(A.shape[0]), np.zeros(Ak.shape[0])
     y = np.empty(r.size)

@@ -1,9 +1,11 @@
 """Shared fixtures: the bundled records and their identification, computed once per session."""
 
+import warnings
+
 import pytest
 
 import ilcdata
-from sysid import identify, read_record
+from sysid import IdentificationWarning, identify, read_record
 
 
 @pytest.fixture(scope="session")
@@ -22,12 +24,18 @@ def bundled():
 
 @pytest.fixture(scope="session")
 def identified(bundled):
-    """identify() on a bundled pair with orders 3:15, cached: identified("link1")."""
+    """identify() with its defaults (route auto, parsimony, orders 3:15) on a bundled pair, cached.
+
+    The default range is what the acceptance figures are stated for; edge-of-range warnings
+    are part of the result (``result.warnings``) and tested on their own.
+    """
     cache = {}
 
     def run(name):
         if name not in cache:
-            cache[name] = identify(*bundled(name), "3:15")
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", IdentificationWarning)
+                cache[name] = identify(*bundled(name), "3:15")
         return cache[name]
 
     return run

@@ -86,16 +86,18 @@ def test_compare_estimates_the_initial_state_as_matlab_does():
     free = np.array([(np.asarray(ss.C) @ np.linalg.matrix_power(np.asarray(ss.A), k) @ x0).item()
                      for k in range(rec.n)])
     moved = Record(rec.t, rec.r, rec.u, rec.y + free, rec.dt, name="moved.csv")
-    estimated = compare(T, moved)
+    estimated = compare(ss, moved)   # x0 in the coordinates of the state-space model given
     assert estimated.initial == "estimate"
     # the output is linear in x0, so least squares recovers it exactly (noise-free data)
     assert estimated.fit == pytest.approx(100.0, abs=1e-7)
     np.testing.assert_allclose(estimated.x0, x0, rtol=1e-8)
-    from_rest = compare(T, moved, initial="zero")   # from rest, the start is missed
+    from_rest = compare(ss, moved, initial="zero")   # from rest, the start is missed
     assert from_rest.fit == pytest.approx(fit_percent(moved.y, simulate(T, moved.r)), rel=1e-12)
     assert from_rest.fit < 99.9
     # fitted on the first 50 samples only, the same x0 (it is identifiable from a few samples)
-    np.testing.assert_allclose(compare(T, moved, window=50).x0, x0, rtol=1e-8)
+    np.testing.assert_allclose(compare(ss, moved, window=50).x0, x0, rtol=1e-8)
+    # a transfer function's own state (observable canonical form) gives the same fit
+    assert compare(T, moved).fit == pytest.approx(100.0, abs=1e-7)
     back = Comparison.from_dict(estimated.to_dict())
     assert back.to_dict() == estimated.to_dict()
 
