@@ -104,7 +104,8 @@ def read_record(path: str | os.PathLike, *, variables: Mapping[str, str] | None 
         For ``.mat`` files: the variable holding each column, e.g. ``{"r": "ref", "y": "q2"}``;
         columns not named use their own name. ``t`` may be absent when ``dt`` is given.
     dt : float, optional
-        Sample time for a ``.mat`` file without a time variable.
+        Sample time for a ``.mat`` file without a time variable; if the file (or the CSV's
+        sidecar and time column) says otherwise, that is an error, not a silent choice.
 
     Returns
     -------
@@ -127,10 +128,14 @@ def read_record(path: str | os.PathLike, *, variables: Mapping[str, str] | None 
         metadata = _read_sidecar(path)
     else:
         raise DataError(f"experiment '{path}': unknown suffix '{path.suffix}'; expected .csv or .mat")
-    dt = metadata.get("dt")
-    if dt is None:
-        dt = _check_samples(path.name, columns)
-    return Record(**columns, dt=float(dt), metadata=metadata, name=path.name)
+    recorded = metadata.get("dt")
+    if recorded is None:
+        recorded = _check_samples(path.name, columns)
+    if dt is not None and not math.isclose(float(dt), float(recorded), rel_tol=_DT_RTOL):
+        source = "the sidecar's field 'dt'" if "dt" in metadata else "the time variable 't'"
+        raise DataError(f"experiment '{path.name}': dt {dt!r} s was given but {source} says {float(recorded):.6g} s; "
+                        "expected them equal (drop the dt option, or the time variable)")
+    return Record(**columns, dt=float(recorded), metadata=metadata, name=path.name)
 
 
 def write_record(path: str | os.PathLike, record: Record, *,
@@ -163,8 +168,19 @@ def _format(value: float, spec: str | None) -> str:
     return text[1:] if text.startswith("-") and float(text) == 0.0 else text
 
 
+def _read_text(path: Path, what: str) -> str:
+    """The file's text; a UTF-8 byte-order mark (Excel's "CSV UTF-8") is dropped, not read as a name."""
+    try:
+        return path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise DataError(f"{what} '{path.name}': not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset "
+                        f"{exc.start}); expected a file saved as UTF-8 (or plain ASCII)") from None
+    except OSError as exc:
+        raise DataError(f"{what} '{path.name}': cannot be read ({exc.strerror})") from None
+
+
 def _read_csv(path: Path) -> dict[str, np.ndarray]:
-    lines = path.read_text(encoding="utf-8").splitlines()
+    lines = _read_text(path, "experiment").splitlines()
     if not lines:
         raise DataError(f"experiment '{path.name}': empty file; expected a header t,r,u,y")
     header = [h.strip() for h in lines[0].split(",")]
@@ -203,9 +219,12 @@ def _read_sidecar(path: Path) -> dict:
     if not side.is_file():
         return {"units": dict(UNITS), "source": {"file": path.name}}
     try:
-        metadata = json.loads(side.read_text(encoding="utf-8"))
+        metadata = json.loads(_read_text(side, "sidecar"))
     except json.JSONDecodeError as exc:
         raise DataError(f"sidecar '{side.name}': not valid JSON ({exc.msg} at line {exc.lineno})") from exc
+    if not isinstance(metadata, dict):
+        raise DataError(f"sidecar '{side.name}': a JSON {type(metadata).__name__}; expected an object with fields "
+                        "such as 'dt' and 'controller'")
     dt = metadata.get("dt")
     if dt is not None and not (isinstance(dt, (int, float)) and dt > 0 and math.isfinite(dt)):
         raise DataError(f"sidecar '{side.name}': field 'dt' is {dt!r}; expected a positive sample time in s")
@@ -247,6 +266,15 @@ def _mat_vector(value, name: str, var: str, column: str) -> np.ndarray:
 
 def _check_samples(name: str, columns: Mapping[str, np.ndarray]) -> float:
     """Validate the columns of one experiment and return its sample time."""
+    for c in COLUMNS:
+        try:
+            values = np.asarray(columns[c], dtype=float)
+        except (TypeError, ValueError):
+            raise DataError(f"experiment '{name}': column '{c}' is not numeric ({type(columns[c]).__name__}); "
+                            "expected a 1-D array of samples") from None
+        if values.ndim != 1:
+            raise DataError(f"experiment '{name}': column '{c}' has shape {values.shape}; expected a 1-D array of "
+                            "samples (one column per signal)")
     lengths = {c: np.size(columns[c]) for c in COLUMNS}
     if len(set(lengths.values())) != 1:
         detail = ", ".join(f"'{c}' {n}" for c, n in lengths.items())

@@ -183,3 +183,55 @@ def test_file_that_is_not_a_mat_file(tmp_path):
     path.write_text("not a MATLAB file")
     with pytest.raises(DataError, match=r"experiment 'fake.mat': cannot read as MATLAB file"):
         read_record(path)
+
+
+def test_utf8_byte_order_mark_is_not_part_of_the_header(tmp_path):
+    # Excel's "CSV UTF-8" starts the file with a BOM; issue 12: "no column 't'; the header has t, r, u, y"
+    path = tmp_path / "bom.csv"
+    path.write_bytes(b"\xef\xbb\xbf" + ("t,r,u,y\n" + "\n".join(_good_rows()) + "\n").encode())
+    rec = read_record(path)
+    assert rec.n == 20 and rec.t[1] == 0.004
+
+
+def test_csv_that_is_not_utf8(tmp_path):
+    path = tmp_path / "latin.csv"
+    path.write_bytes(("t,r,u,y\n" + "\n".join(_good_rows()) + "\n# Messung \xfc\n").encode("latin-1"))
+    with pytest.raises(DataError, match=r"experiment 'latin.csv': not UTF-8 text \(byte 0xfc at offset \d+\); "
+                                        r"expected a file saved as UTF-8"):
+        read_record(path)
+
+
+def test_sidecar_that_is_a_json_list_or_not_utf8(tmp_path):
+    path = _write_csv(tmp_path / "exp.csv", _good_rows())
+    sidecar_path(path).write_text("[0.004, 1.5]")
+    with pytest.raises(DataError, match=r"sidecar 'exp.json': a JSON list; expected an object with fields such as "
+                                        r"'dt' and 'controller'"):
+        read_record(path)
+    sidecar_path(path).write_bytes(b'{"dt": 0.004, "note": "\xe9"}')
+    with pytest.raises(DataError, match=r"sidecar 'exp.json': not UTF-8 text"):
+        read_record(path)
+
+
+@pytest.mark.parametrize("column", ["t", "y"])
+def test_two_dimensional_columns_are_named(column):
+    good = {c: np.arange(5.0) * 0.004 if c == "t" else np.zeros(5) for c in "truy"}
+    good[column] = np.zeros((5, 2))
+    with pytest.raises(DataError, match=rf"experiment 'two-d': column '{column}' has shape \(5, 2\); expected a 1-D "
+                                        r"array of samples"):
+        Record(**good, dt=0.004, name="two-d")
+
+
+def test_dt_that_contradicts_the_file_is_an_error(tmp_path):
+    # issue 12: a .mat with 't' and a conflicting --dt silently ignored --dt
+    path = tmp_path / "exp.mat"
+    t = np.arange(20) * 0.004
+    scipy.io.savemat(path, {"t": t, "r": np.ones(20), "u": np.arange(20.0), "y": np.arange(20.0)})
+    with pytest.raises(DataError, match=r"experiment 'exp.mat': dt 0.01 s was given but the time variable 't' "
+                                        r"says 0.004 s; expected them equal"):
+        read_record(path, dt=0.01)
+    assert read_record(path, dt=0.004).dt == 0.004   # agreeing values are fine
+    csv = _write_csv(tmp_path / "exp.csv", _good_rows())
+    sidecar_path(csv).write_text('{"dt": 0.004}')
+    with pytest.raises(DataError, match=r"experiment 'exp.csv': dt 0.002 s was given but the sidecar's field 'dt' "
+                                        r"says 0.004 s"):
+        read_record(csv, dt=0.002)
