@@ -124,7 +124,7 @@ def advise_experiment(plant, *, dc_accuracy: float = 0.03, dt: float, setpoint=N
     length = 2 * PERIODS * hold
     current_hold, current_length = _levels(setpoint, dt)
     return ExperimentAdvice(slowest, tau, float(dc_accuracy), hold, length, 1.0 / (2.0 * hold),
-                            int(math.ceil(length / dt)), float(dt), current_hold, current_length,
+                            int(round(length / dt)), float(dt), current_hold, current_length,
                             bool(current_hold >= hold))
 
 

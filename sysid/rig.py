@@ -4,7 +4,8 @@ The loop is that of the thesis's rig (sec. 3.3, 4.2): a DSP samples the encoder 
 runs the digital controller (the PD controller (4.2) or any LTI controller) and writes the
 command to a DAC that holds it until the next sample. Between samples the plant evolves in continuous time, so the plant is discretized
 *exactly* by zero-order hold; the controller is the digital one of
-:class:`~sysid.controller.PDController` or :class:`~sysid.controller.LTIController`. Optional non-idealities, each off by default:
+:class:`~sysid.controller.PDController` or :class:`~sysid.controller.LTIController`. Optional non-idealities, each off by default (without the last three the loop is linear and
+is simulated as an LTI system, which makes long records cheap):
 
 - measurement noise, Gaussian, standard deviation ``noise_std`` (deg), seeded;
 - encoder quantization to multiples of ``quantum`` (deg), applied after the noise;
@@ -28,6 +29,7 @@ from ilcbase.lti import as_statespace, check_siso, is_continuous
 
 from .controller import LTIController, PDController
 from .excitation import settling_time
+from .fit import _step_ss
 from .record import UNITS, Record
 
 __all__ = ["VirtualRig"]
@@ -139,8 +141,27 @@ class VirtualRig:
         K = control.ss(self.controller.discrete(self.dt))
         Ak, Bk, Ck, Dk = (np.asarray(M, dtype=float) for M in (K.A, K.B, K.C, K.D))
         noise = np.random.default_rng(self.seed).standard_normal(r.size) * self.noise_std
+        if not self.quantum and math.isinf(self.saturation) and not self.friction:
+            return _linear_loop(A, B, C, Ak, Bk, Ck, Dk, r, noise)
         return _loop(A, B[:, 0], C[0], velocity, Ak, Bk[:, 0], Ck[0], float(Dk[0, 0]), r, noise,
                      self.quantum, self.saturation, self.friction, self.stiction_velocity)
+
+
+def _linear_loop(A, B, C, Ak, Bk, Ck, Dk, r, noise):
+    """The loop without quantization, saturation or friction: an LTI system from (r, noise) to (u, y).
+
+    With z = (x, xk), y = C x + n and e = r - y, u = Ck xk + Dk e, it is simulated by
+    :func:`sysid.fit._step_ss` (the same response as stepping the loop, in a few matrix products),
+    which makes records of minutes cheap.
+    """
+    n, m = A.shape[0], Ak.shape[0]
+    Az = np.block([[A - B @ Dk @ C, B @ Ck], [-Bk @ C, Ak]])
+    Br = np.vstack([B @ Dk, Bk])                      # the noise enters as -Br
+    Cy, Cu = np.hstack([C, np.zeros((1, m))]), np.hstack([-Dk @ C, Ck])
+    zero = np.zeros((1, 1))
+    y = _step_ss(Az, Br, Cy, zero, r) - _step_ss(Az, Br, Cy, zero, noise) + noise
+    u = _step_ss(Az, Br, Cu, Dk, r) - _step_ss(Az, Br, Cu, Dk, noise)
+    return u, y
 
 
 def _loop(A, B, C, velocity, Ak, Bk, Ck, Dk, r, noise, quantum, saturation, friction, v_stick):
