@@ -135,13 +135,18 @@ class Candidate:
         return int(self.model.rows)
 
 
-def fit_model(kind: str, y, x, order: int, dt: float, name: str, labels: tuple[str, str]):
-    """One ARX, OE or BJ fit of order n (module docstring) from input x to output y."""
+def fit_model(kind: str, y, x, order: int, dt: float, name: str, labels: tuple[str, str], nk: int = 1):
+    """One ARX, OE or BJ fit of order n (module docstring) from input x to output y.
+
+    ``nk = 0`` (the decimated fits: a delay of one fine sample is no delay at the coarse rate)
+    keeps n zeros with nb = n + 1.
+    """
+    nb = order + 1 - nk
     if kind == "arx":
-        return arx(y, x, order, order, 1, dt=dt, name=name, labels=labels)
+        return arx(y, x, order, nb, nk, dt=dt, name=name, labels=labels)
     if kind == "oe":
-        return oe(y, x, order, order, 1, dt=dt, name=name, labels=labels)
-    return bj(y, x, order, BJ_NOISE_ORDER, BJ_NOISE_ORDER, order, 1, dt=dt, name=name, labels=labels)
+        return oe(y, x, nb, order, nk, dt=dt, name=name, labels=labels)
+    return bj(y, x, nb, BJ_NOISE_ORDER, BJ_NOISE_ORDER, order, nk, dt=dt, name=name, labels=labels)
 
 
 def plant_from_model(G_d) -> control.StateSpace:
@@ -149,9 +154,9 @@ def plant_from_model(G_d) -> control.StateSpace:
     return as_statespace(G_d)
 
 
-def _fits_of(kind, y, x, orders, dt, name, labels, notes):
+def _fits_of(kind, y, x, orders, dt, name, labels, notes, nk=1):
     """Fits of every order; ARX by one sweep, falling back to single fits to skip rank-deficient orders."""
-    if kind == "arx":
+    if kind == "arx" and nk == 1:
         try:
             sweep = arx_sweep(y, x, orders, 1, dt=dt, name=name, labels=labels)
             return {n: sweep[n] for n in orders}
@@ -160,7 +165,7 @@ def _fits_of(kind, y, x, orders, dt, name, labels, notes):
     fits, first = {}, None
     for n in progress(orders, desc=f"{kind} fits", unit="order"):
         try:
-            fits[n] = fit_model(kind, y, x, n, dt, name, labels)
+            fits[n] = fit_model(kind, y, x, n, dt, name, labels, nk)
         except DataError as exc:
             first = first or exc
             notes.append(f"{kind} order {n} skipped: {exc}")
@@ -175,7 +180,8 @@ def indirect_candidates(record: Record, C, orders, kinds, notes, *, factor: int 
     r, y = (record.r, record.y) if factor == 1 else (decimate(record.r, factor), decimate(record.y, factor))
     out = []
     for kind in kinds:
-        for n, model in _fits_of(kind, y, r, orders, dt * factor, record.name, ("y", "r"), notes).items():
+        found = _fits_of(kind, y, r, orders, dt * factor, record.name, ("y", "r"), notes, 1 if factor == 1 else 0)
+        for n, model in found.items():
             T = model.model if factor == 1 else to_sample_time(model.model, dt)
             label = kind if factor == 1 else f"{kind}/{factor}"
             try:
@@ -251,7 +257,11 @@ def projection_candidates(record: Record, orders, kinds, notes, *, method: str =
     """Plant fits from the part of u explained by r (Forssell & Ljung 2000; Van den Hof & Schrama 1993)."""
     projection = projection or project_input(record.u, record.r, method=method)
     notes.append(f"{method}: FIR of r with lags {projection.lags} explains u to {projection.fit:.2f} % (4.3)")
-    return _plant_candidates(method, record, projection.uhat, orders, kinds, notes, "u_r"), projection
+    # u_r needs r up to lags[0] samples ahead: the record's last samples have no u_r
+    keep = record.n - projection.lags[0]
+    view = Record(record.t[:keep], record.r[:keep], record.u[:keep], record.y[:keep], record.dt, record.metadata,
+                  record.name)
+    return _plant_candidates(method, view, projection.uhat[:keep], orders, kinds, notes, "u_r"), projection
 
 
 def estimate_friction(record: Record, order: int) -> tuple[CoulombFriction, float, Any]:

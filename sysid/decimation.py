@@ -9,14 +9,17 @@ integer factor D = floor(0.15 / (w_b dt)), the fine end of that range, kept so a
 :data:`MIN_SAMPLES` samples remain.
 
 Both r and y pass the same causal anti-alias filter from rest (Chebyshev type I, order 8,
-0.05 dB ripple, cut-off at 0.8 of the new Nyquist frequency), so the filtered signals obey
+0.05 dB ripple, cut-off at half the new Nyquist frequency, an octave below it, so a square
+wave's edges alias little; the filter's own response cancels since both signals carry it), so the filtered signals obey
 exactly the loop relation y_f = T r_f, and every D-th sample is kept. The decimated model T_h
 then matches the loop's response at the record's rate, T_h(e^{jwh}) = T(e^{jw dt}), on the
-band below the new Nyquist frequency. It is brought back to the record's sample time through
-continuous time by ZOH both ways (exact pole mapping, no feedthrough); since a ZOH model at h
-carries a hold delay of h/2 where the band-limited signals had none, the conversion adds the
-difference, a delay of (h - dt)/2, as a first-order Pade factor, whose phase error
-(w tau)^3 / 12 is below 0.1 degree over the loop's band.
+band below the new Nyquist frequency; the loop's one-sample delay is no delay at the coarse
+rate, so T_h is fitted with nk = 0. It is brought back to the record's sample time through
+continuous time by ZOH both ways (exact pole mapping). A ZOH model at h carries a hold delay
+of h/2 where the band-limited signals had none, so the conversion adds the difference, a
+delay tau = (h - dt)/2, as the strictly proper lag 1/(1 + s tau + (s tau)^2/2) (the result is
+strictly proper like the loop it models); its gain and phase errors, (w tau)^4/8 and
+(w tau)^3/6 rad, stay below 0.01 dB and 0.1 degree over the loop's band (w tau < 0.25).
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ __all__ = ["loop_bandwidth", "decimation_factor", "decimate", "to_sample_time", 
 
 MIN_SAMPLES = 200
 _OMEGA_H = 0.15
-_ORDER, _RIPPLE, _CUTOFF = 8, 0.05, 0.8
+_ORDER, _RIPPLE, _CUTOFF = 8, 0.05, 0.5
 
 
 def loop_bandwidth(T) -> float:
@@ -64,8 +67,10 @@ def decimate(x, factor: int) -> np.ndarray:
         raise ConfigError(f"'factor': {factor!r}; expected an integer >= 1")
     if factor == 1:
         return x.copy()
-    b, a = scipy.signal.cheby1(_ORDER, _RIPPLE, _CUTOFF / factor)
-    return scipy.signal.lfilter(b, a, x)[::factor]
+    # second-order sections: at a cut-off of a few thousandths of the sample rate the polynomial
+    # form of an eighth-order filter has lost its digits (it diverges)
+    sos = scipy.signal.cheby1(_ORDER, _RIPPLE, _CUTOFF / factor, output="sos")
+    return scipy.signal.sosfilt(sos, x)[::factor]
 
 
 def to_sample_time(T_h, dt: float) -> control.StateSpace:
@@ -74,5 +79,5 @@ def to_sample_time(T_h, dt: float) -> control.StateSpace:
     continuous = d2c(as_statespace(T_h), "zoh", negative_real="pair")
     tau = (h - dt) / 2.0
     if tau > 0:
-        continuous = continuous * control.ss(control.tf([-tau / 2.0, 1.0], [tau / 2.0, 1.0]))
+        continuous = continuous * control.ss(control.tf([1.0], [tau * tau / 2.0, tau, 1.0]))
     return control.c2d(continuous, dt, "zoh")

@@ -9,6 +9,11 @@ first estimate the noise-free part of u from the set-point, then fit the plant f
   u - u_r uncorrelated with r at every lag, also when the feedback is nonlinear (saturation):
   the plant fitted from u_r to y by output error is then consistent whatever the noise.
 
+The record starts from rest, so the set-point before it is zero: the first rows enter the least
+squares with that padding (their transient from rest determines the taps, which a periodic
+set-point alone leaves undetermined); the last m rows, which would need r beyond the record,
+do not.
+
 The FIR length is chosen by Akaike's criterion among a few lengths (the first stage is
 ordinary least squares). What the second stage sees is only the part of u that r explains:
 on a record with few periods of its set-point this part is short, and the route says so by its
@@ -31,7 +36,7 @@ from .selection import information_criteria
 
 __all__ = ["Projection", "project_input", "LAG_CANDIDATES"]
 
-LAG_CANDIDATES = (10, 20, 40, 80, 160)
+LAG_CANDIDATES = (10, 20, 40, 80, 160, 320, 640)
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,13 +46,14 @@ class Projection:
     Attributes
     ----------
     uhat : ndarray
-        u_r, the fitted FIR response to r.
+        u_r, the fitted FIR response to r (its last ``lags[0]`` samples lack the future set-point
+        they need, so a second stage uses the samples before them).
     lags : (int, int)
         (m_future, m_past): taps r(t + m_future) .. r(t - m_past).
     taps : ndarray
         The FIR coefficients, future first.
     fit : float
-        (4.3) of u_r against u, percent.
+        (4.3) of u_r against u over the samples it is defined on, percent.
     method : {"projection", "two-stage"}
     """
 
@@ -97,22 +103,29 @@ def project_input(u, r, *, method: str = "projection", lags: int | str = "auto")
         if best is None or score < best[0]:
             best = (score, m, trial)
     _, m, (uhat, taps, _) = best
-    spread = np.linalg.norm(u - u.mean())
-    fit = float((1 - np.linalg.norm(u - uhat) / spread) * 100) if spread > 0 else 0.0
     future = m if method == "projection" else 0
+    valid = slice(0, u.size - future)
+    spread = np.linalg.norm(u[valid] - u[valid].mean())
+    fit = float((1 - np.linalg.norm((u - uhat)[valid]) / spread) * 100) if spread > 0 else 0.0
     return Projection(uhat, (future, m), taps, fit, method)
 
 
 def _fir(u, r, future, past):
     """Least-squares FIR u(t) ~ sum_{k=-future..past} s_k r(t-k) + mean; returns (u_r, taps, loss)."""
     n = u.size
+    if n - future <= future + past + 2:
+        raise DataError(f"projection: {n} samples are too few for an FIR with lags ({future}, {past})")
     ahead = np.zeros((n, future))
     for j in range(1, future + 1):
         ahead[: n - j, j - 1] = r[j:]
     behind = _delayed(r, range(past + 1))
     phi = np.hstack([ahead[:, ::-1], behind, np.ones((n, 1))])
-    rows = slice(past, n - future)
-    theta = scipy.linalg.lstsq(phi[rows], u[rows], lapack_driver="gelsy")[0]
+    # the record starts from rest, so r = 0 before it is the truth and its first rows count: their
+    # transient is what pins the taps down when the set-point is periodic; r after the end is unknown
+    rows = slice(0, n - future)
+    # a periodic set-point makes its lags nearly dependent: truncated SVD (relative cut 1e-8) keeps
+    # the taps the data determine instead of huge cancelling ones that blow up at the record's ends
+    theta = scipy.linalg.lstsq(phi[rows], u[rows], cond=1e-8, lapack_driver="gelsd")[0]
     uhat = phi @ theta
     loss = float(np.mean((u[rows] - uhat[rows]) ** 2))
     return uhat, theta[:-1], max(loss, math.ulp(1.0))

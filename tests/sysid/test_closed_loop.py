@@ -67,3 +67,30 @@ def test_direct_method_on_noise_free_data():
     Gd = control.c2d(control.ss(G), 0.004)
     # noise-free closed-loop data: no feedback bias, the ARX plant is G(z) itself
     assert _rel(model.model, Gd, OMEGA) < 1e-6
+
+
+def test_cancellation_order_does_not_depend_on_the_realization():
+    # another machine rounds differently; a random orthogonal change of T's coordinates does the
+    # same here. The order comes from Hankel singular values (invariants), relative tolerance 1e-13
+    G, pd = ilcdata.load_model("thesis-g2"), PDController(1.5, 0.1, 30.0)
+    Gd = control.c2d(control.ss(G), 0.004)
+    Cd = pd.discrete(0.004)
+    T = control.feedback(Gd * control.ss(Cd), 1)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        Q, _ = np.linalg.qr(rng.standard_normal((T.nstates, T.nstates)))
+        moved = control.ss(Q.T @ T.A @ Q, Q.T @ T.B, T.C @ Q, T.D, T.dt)
+        result = indirect(moved, Cd)
+        assert result.order == 5
+        # the cancelled states are at rounding level, the kept ones far above the tolerance
+        assert result.hsv[5] < 1e-14 and result.hsv[4] > 1e-12
+        assert _rel(result.system, Gd, OMEGA) < 1e-9 and result.bound < 1e-14
+
+
+def test_unstable_controller_poles_cancel_too():
+    # a PI controller's pole at z = 1 (integral action) is cancelled the same way
+    G = control.c2d(control.ss(control.tf([5.0], [1.0, 3.0, 2.0])), 0.004)
+    C = control.c2d(control.tf([2.0, 1.0], [1.0, 0.0]), 0.004, "tustin")   # 2 + 1/s
+    T = control.feedback(G * control.ss(C), 1)
+    result = indirect(T, C)
+    assert result.order == 2 and _rel(result.system, G, OMEGA) < 1e-8

@@ -65,3 +65,45 @@ def test_more_bad_specifications():
         digital_controller(pd_controller(1, 0.1, 30), 0)
     with pytest.raises(ConfigError, match=r"'discretization': 'foh'; expected one of tustin, zoh, backward_diff"):
         digital_controller(pd_controller(1, 0.1, 30), 0.004, "foh")
+
+
+def test_any_lti_controller_in_s_or_z():
+    from sysid.controller import LTIController, as_controller, controller_from_dict
+
+    lead = LTIController(control.tf([0.5, 1.0], [0.1, 1.0]), text="(0.5s+1)/(0.1s+1)")
+    Cz = lead.discrete(0.004)
+    z = np.exp(1j * 20.0 * 0.004)
+    s = 2 / 0.004 * (z - 1) / (z + 1)
+    assert Cz(z) == pytest.approx((0.5 * s + 1) / (0.1 * s + 1), rel=1e-12)   # Tustin, as the DSP runs it
+    back = controller_from_dict(lead.to_dict())
+    assert back.text == lead.text and back.discrete(0.004)(z) == pytest.approx(Cz(z), rel=1e-12)
+    digital = as_controller({"type": "tf", "num": [1.0, -0.9], "den": [1.0, -0.5], "dt": 0.004})
+    assert digital.is_discrete and digital.discrete(0.004)(z) == pytest.approx((z - 0.9) / (z - 0.5), rel=1e-12)
+    with pytest.raises(ModelError, match=r"'controller': discrete with dt=0.004; expected dt=0.01"):
+        digital.discrete(0.01)
+    with pytest.raises(ConfigError, match=r"controller: discrete \(dt = 0.004 s\) and the route needs the continuous"):
+        digital.continuous()
+
+
+@pytest.mark.parametrize("record, message", [
+    ({"type": "tf", "num": [1.0]}, r"sidecar: field 'den' is None; expected a list of finite coefficients"),
+    ({"type": "tf", "num": [1.0], "den": [0.0, 0.0]}, r"sidecar: field 'den' is all zeros"),
+    ({"type": "tf", "num": [1.0], "den": [1.0], "dt": -1}, r"sidecar: field 'dt' is -1; expected 0"),
+    ({"type": "pid"}, r"sidecar: field 'type' is 'pid'; expected 'pd', 'tf' or 'lti'"),
+    ({"type": "tf", "text": "(s+1)/(s+2)"}, r"sidecar: a transfer function as text \('\(s\+1\)/\(s\+2\)'\) is read by "
+                                            r"the command line"),
+    ({"type": "pd", "kp": "1.5", "kd": 0.1, "fc": 30}, r"sidecar: controller 'kp': '1.5'; expected a finite number"),
+    ([1.5, 0.1, 30], r"sidecar: list \[1.5, 0.1, 30\]; expected a controller record"),
+])
+def test_controller_records_name_what_is_wrong(record, message):
+    from sysid.controller import controller_from_dict
+
+    with pytest.raises(ConfigError, match=message):
+        controller_from_dict(record, "sidecar")
+
+
+def test_improper_controller_is_refused():
+    from sysid.controller import LTIController
+
+    with pytest.raises(ModelError, match=r"'controller': no state-space realization"):
+        LTIController(control.tf([1.0, 0.0, 1.0], [1.0, 1.0]))
