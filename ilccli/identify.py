@@ -1,18 +1,31 @@
-"""``ilc identify``: order sweep on closed-loop records, plant recovery, the plant artifact."""
+"""``ilc identify``: routes, order sweep and selection on closed-loop records; the plant artifact.
+
+The controller the rig ran comes from the records' sidecars or ``--controller``, given as PD
+gains ``kp,kd,fc``, a transfer function as text (in ``s``, or in ``z`` with the record's sample
+time) or a model file (any artifact holding a ``system``). Warnings of the stage (a choice at
+the edge of the order range, a validation fit far below the estimation fit) are printed as
+``ilc identify: warning: ...`` lines and kept in the artifact.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
+import warnings
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 import ilcdata
-from ilcbase.artifacts import write_artifact
+from ilcbase.artifacts import read_artifact, read_system, write_artifact
 from ilcbase.errors import ConfigError
-from sysid import PDController, identify, order_range, read_record
-from sysid.controller import DISCRETIZATIONS
+from robust.tfparse import parse_tf
+from sysid import IdentificationWarning, LTIController, PDController, identify, order_range, read_record
+from sysid.candidates import FITS
+from sysid.controller import DISCRETIZATIONS, controller_from_dict
 from sysid.identify import ROUTES
+from sysid.selection import SELECTION_RULES
 
 __all__ = ["register", "run", "BUNDLED"]
 
@@ -22,47 +35,141 @@ BUNDLED = ("link1", "link2", "link1-realistic", "link2-realistic")
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "identify", help="identify the plant from closed-loop records (thesis ch. 4)",
-        description="ARX order sweep of the closed loop T(z) from set-point r to position y, plant recovery "
-        "G = T/((1-T) C) (4.1), conversion to continuous time, set-point-following validation; writes "
-        "the plant artifact.",
+        description="Order sweep of closed-loop fits (ARX, OE/BJ by prediction error, decimated), plant recovery by "
+        "the route the records call for (indirect (4.1) on T(z) for a linear loop; direct or projection when "
+        "the command saturates), selection by validation fit, residual tests, the uncertainty set of the plant "
+        "and experiment advice; writes the plant artifact.",
     )
     parser.add_argument("estimation", nargs="?", help="estimation record: CSV with t,r,u,y (+ JSON sidecar) or .mat")
     parser.add_argument("--validate", metavar="VAL", help="validation record (same formats)")
     parser.add_argument("--bundled", choices=BUNDLED, help="use the bundled virtual-rig records of a link")
-    parser.add_argument("--orders", default="3:15", help="ARX orders LOW:HIGH, na = nb = n, nk = 1 (default 3:15)")
-    parser.add_argument("--controller", metavar="KP,KD,FC", help="PD gains of (4.2); default: from the sidecar")
+    parser.add_argument("--orders", default="3:15", help="orders LOW:HIGH of the sweep (default 3:15)")
+    parser.add_argument("--controller", metavar="SPEC",
+                        help="the controller the rig ran: PD gains kp,kd,fc (4.2), a transfer function such as "
+                        "'0.5(s+2)/(0.1s+1)' (or in z), or a model file; default: from the sidecars")
     parser.add_argument("--discretization", choices=DISCRETIZATIONS, default="tustin",
-                        help="how the rig discretized --controller (default tustin)")
+                        help="how the rig's DSP discretized a continuous --controller (default tustin)")
     parser.add_argument("--variables", metavar="COL=VAR,...", help=".mat files: variable of each column, e.g. r=ref,y=q2")
     parser.add_argument("--dt", type=float, help=".mat files without a time variable: sample time in s")
-    parser.add_argument("--route", choices=ROUTES, default="discrete",
-                        help="discrete: (4.1) on T(z) with the digital C, then d2c (default); thesis: d2c(T) then (4.1)")
+    parser.add_argument("--route", choices=ROUTES, default="auto",
+                        help="auto (default): from the saturation of u; discrete: (4.1) on T(z) with the digital C; "
+                        "thesis: d2c(T) then (4.1); direct: u -> y; projection, two-stage: from the part of u r explains")
+    parser.add_argument("--select", choices=SELECTION_RULES, default="parsimony",
+                        help="order selection: parsimony (default: lowest order within --tolerance points of the best "
+                        "validation fit), fit (the best), aic, mdl, fpe")
+    parser.add_argument("--tolerance", type=float, default=0.5, help="parsimony tolerance in points of fit (default 0.5)")
+    parser.add_argument("--fits", metavar="KINDS", help=f"kinds of fit, comma-separated among {', '.join(FITS)} "
+                        "(default arx,oe)")
+    parser.add_argument("--friction", default="auto",
+                        help="direct route: auto (estimate a Coulomb friction, default), none, or a level in V")
+    parser.add_argument("--no-decimate", action="store_true", help="no fits of the decimated record")
+    parser.add_argument("--bootstrap", type=int, default=10, help="bootstrap re-identifications for the uncertainty "
+                        "set (default 10; 0: none)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the bootstrap (default 0)")
+    parser.add_argument("--dc-accuracy", type=float, default=0.03,
+                        help="relative DC accuracy the experiment advice aims at (default 0.03)")
     parser.add_argument("-o", "--output", type=Path, help="plant artifact (default out/plant-<name>.json)")
     parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
     orders = order_range(args.orders)
-    controller = PDController.parse(args.controller, args.discretization) if args.controller else None
+    fits = _fits(args.fits)
+    friction = _friction(args.friction)
     est_path, val_path, label = _record_paths(args)
     variables = _variables(args.variables)
-    estimation = read_record(est_path, variables=variables, dt=args.dt)
-    validation = read_record(val_path, variables=variables, dt=args.dt)
-    result = identify(estimation, validation, orders, controller, route=args.route)
-    print(f"closed-loop ARX orders {orders[0]}..{orders[-1]} on '{estimation.name}', "
-          f"validated on '{validation.name}' (set-point following):")
-    print(result.format_table())
+    estimation, validation = (_with_parsed_controller(read_record(p, variables=variables, dt=args.dt))
+                              for p in (est_path, val_path))
+    controller = _controller(args.controller, args.discretization, estimation.dt) if args.controller else None
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always", IdentificationWarning)
+        result = identify(estimation, validation, orders, controller, route=args.route, select=args.select,
+                          tolerance=args.tolerance, fits=fits, decimate=not args.no_decimate, friction=friction,
+                          bootstrap=args.bootstrap, seed=args.seed, dc_accuracy=args.dc_accuracy)
+    _report(result, estimation, validation, orders)
+    for message in dict.fromkeys(str(w.message) for w in seen if issubclass(w.category, IdentificationWarning)):
+        print(f"ilc identify: warning: {message}")
     output = args.output or Path("out") / f"plant-{label}.json"
+    omega, responses = result.uncertainty_response()
     config = {"orders": f"{orders[0]}:{orders[-1]}", "controller": result.controller.to_dict(), "route": args.route,
-              "nk": 1}
+              "select": args.select, "tolerance": args.tolerance, "fits": list(fits) if fits else None,
+              "friction": friction, "decimate": not args.no_decimate, "bootstrap": args.bootstrap,
+              "seed": args.seed, "dc_accuracy": args.dc_accuracy, "nk": 1}
     write_artifact(output, "plant", result.to_dict(), inputs={"estimation": est_path, "validation": val_path},
-                   config=config)
-    G = result.plant
-    poles = np.sort(np.abs(np.asarray(G.poles())))
-    print(f"plant G(s): {G.nstates} states, DC gain {float(G.dcgain()):.6g}, pole magnitudes "
-          f"{poles.min():.4g}..{poles.max():.4g} rad/s")
+                   config=config, arrays={"uncertainty_omega": omega, "uncertainty_response": responses})
     print(f"wrote {output}")
     return 0
+
+
+def _report(result, estimation, validation, orders) -> None:
+    print(f"orders {orders[0]}..{orders[-1]} on '{estimation.name}', validated on '{validation.name}' "
+          "(set-point following):")
+    print(f"route: {result.route} ({result.route_reason})")
+    print(result.format_table())
+    if result.friction is not None:
+        print(f"Coulomb friction at the plant input: {result.friction.level:.4g} V")
+    test = result.residuals
+    if test is not None:
+        print(f"residuals: auto-correlation {'white' if test.white else 'not white'} (statistic "
+              f"{test.auto_statistic:.4g}, 99 % limit {test.auto_threshold:.4g}); cross-correlation with "
+              f"{test.input} {'independent' if test.independent else 'correlated'} (statistic {test.cross_statistic:.4g}, "
+              f"limit {test.cross_threshold:.4g})")
+    G = result.plant
+    poles = np.sort(np.abs(np.asarray(G.poles())))
+    print(f"plant G(s): {G.nstates} states, DC gain {float(np.real(G.dcgain())):.6g}, pole magnitudes "
+          f"{poles.min():.4g}..{poles.max():.4g} rad/s")
+    kinds = [kind for _, kind, _ in result.uncertainty]
+    print(f"uncertainty set: {len(kinds)} plants ({kinds.count('sweep')} of the sweep, 1 selected, "
+          f"{kinds.count('bootstrap')} bootstrap)")
+    if result.advice is not None:
+        print(f"experiment: {result.advice.describe()}")
+
+
+def _with_parsed_controller(record):
+    """The record with a text controller of its sidecar parsed (robust.parse_tf), so every later reader has it."""
+    spec = record.metadata.get("controller")
+    if not (isinstance(spec, dict) and "text" in spec and spec.get("type") == "tf"):
+        return record
+    where = f"sidecar of '{record.name}', field 'controller'"
+    controller = controller_from_dict(spec, where, parse=lambda text, dt: parse_tf(text, dt, name=where))
+    return replace(record, metadata={**record.metadata, "controller": controller.to_dict()})
+
+
+def _controller(text: str, discretization: str, dt: float):
+    """--controller: PD gains, a transfer function in s or z, or a model file."""
+    spec = text.strip()
+    if "," in spec:   # a transfer function has no commas: PD gains (PDController.parse names a bad triple)
+        return PDController.parse(spec, discretization)
+    if Path(spec).suffix.lower() == ".json" or Path(spec).is_file():
+        path = Path(spec)
+        if not path.is_file():
+            raise ConfigError(f"'--controller': model file '{spec}' not found")
+        read_artifact(path)   # names a corrupt file before the system is looked for
+        return LTIController(read_system(path), discretization, text=str(path))
+    variable_z = "z" in spec and "s" not in spec
+    return LTIController(parse_tf(spec, dt if variable_z else 0.0, name="'--controller'"), discretization, text=spec)
+
+
+def _fits(text):
+    if text is None:
+        return None
+    kinds = [k.strip() for k in text.split(",") if k.strip()]
+    bad = [k for k in kinds if k not in FITS]
+    if bad or not kinds:
+        raise ConfigError(f"'--fits': {text!r}; expected kinds among {', '.join(FITS)}, comma-separated, e.g. arx,oe")
+    return tuple(kinds)
+
+
+def _friction(text: str):
+    if text in ("auto", "none"):
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value >= 0):
+        raise ConfigError(f"'--friction': {text!r}; expected auto, none or a level >= 0 in V")
+    return value
 
 
 def _record_paths(args) -> tuple[Path, Path, str]:

@@ -46,6 +46,7 @@ __all__ = ["Candidate", "FITS", "BJ_NOISE_ORDER", "fit_model", "indirect_candida
            "direct_candidates", "projection_candidates", "estimate_friction", "plant_from_model", "validate"]
 
 FITS = ("arx", "oe", "bj")
+PEM_MAX_ORDER = 30       # prediction-error fits above this order cost minutes and are never the answer
 BJ_NOISE_ORDER = 2       # nc = nd of the BJ noise model: enough for a coloured measurement noise
 _FRICTION_GRID = 10      # grid points (ratio 2) of the coarse friction profile
 _PROFILE_ITERATIONS = 20  # LM iterations per point of the profile (warm starts converge fast)
@@ -163,6 +164,10 @@ def _fits_of(kind, y, x, orders, dt, name, labels, notes, nk=1):
         except DataError:
             pass
     fits, first = {}, None
+    if kind != "arx" and orders[-1] > PEM_MAX_ORDER:
+        notes.append(f"{kind} orders above {PEM_MAX_ORDER} skipped: prediction-error fits are made up to order "
+                     f"{PEM_MAX_ORDER}")
+        orders = [n for n in orders if n <= PEM_MAX_ORDER]
     for n in progress(orders, desc=f"{kind} fits", unit="order"):
         try:
             fits[n] = fit_model(kind, y, x, n, dt, name, labels, nk)
@@ -238,7 +243,7 @@ def _friction_fits(kind, record, orders, friction: CoulombFriction, notes):
         return {n: (m, friction, x) for n, m in _fits_of(kind, record.y, x, orders, record.dt, record.name,
                                                           ("y", "u"), notes).items()}
     fits = {}
-    for n in orders:
+    for n in [n for n in orders if n <= PEM_MAX_ORDER]:
         try:
             model, level = oe_input_parameter(record.y, at, friction.level, n, n, 1, dt=record.dt)
         except DataError as exc:

@@ -65,7 +65,9 @@ class Saturation:
         return (-math.inf if self.lower is None else self.lower, math.inf if self.upper is None else self.upper)
 
     def describe(self) -> str:
-        rails = " and ".join(f"{v:g} V" for v in (self.lower, self.upper) if v is not None) or "no rail"
+        if self.lower is None and self.upper is None:
+            return f"u holds no rail (no extreme value in {100 * SATURATION_FRACTION:g} % of the samples or more)"
+        rails = " and ".join(f"{v:g} V" for v in (self.lower, self.upper) if v is not None)
         return f"u at its rails ({rails}) in {100 * self.fraction:.1f} % of the samples"
 
     def to_dict(self) -> dict[str, Any]:

@@ -262,8 +262,9 @@ class Identification:
                          f"{_percent(r.validation_fit)}  {r.aic:>10.4g}  {r.fpe:>9.3g}  {r.mdl:>10.4g}  "
                          f"{r.plant_order:>8}  {'yes' if r.stable else 'no':>6}{mark}")
         row = self.selected
+        estimated = "diverges" if row.estimation_fit is None else f"{row.estimation_fit:.4f} %"
         lines.append(f"selected: order {row.order}, route {row.route}, fit {row.fit} ({self.selection.get('reason', '')}; "
-                     f"validation fit {row.validation_fit:.4f} %, estimation fit {_percent(row.estimation_fit).strip()} %)")
+                     f"validation fit {row.validation_fit:.4f} %, estimation fit {estimated})")
         return "\n".join(lines)
 
 
@@ -342,6 +343,9 @@ def identify(estimation: Record, validation: Record, orders="3:15", controller=N
         pool, follow = _candidates(routes, options, estimation, validation, c_est, c_val, sat_val, orders, decimate,
                                    notes)
         rows = [_row(c, follow(c)) for c in pool]
+        skipped = [n.split(": ", 1)[1].split(" not fitted")[0] for n in notes if n.startswith("route: ")]
+        if skipped:
+            reason += f" ({', '.join(skipped)} not fitted: see the notes)"
         if not any(r.validation_fit is not None for r, _ in rows):
             raise DesignError(f"experiment '{estimation.name}': every candidate of orders {orders[0]}..{orders[-1]} "
                               "diverges in simulation, so none can be validated; check the records (r, u, y "
@@ -447,6 +451,7 @@ def _projection(est, orders, kinds, method, alone, notes):
         notes.append(f"{method} route not fitted: {exc}")
         return []
     if not alone and projection.fit < _PROJECTION_FIT:
+        notes.append(f"route: {method} not fitted")
         notes.append(f"{method} route not fitted: the FIR of r explains u to {projection.fit:.2f} % only (below "
                      f"{_PROJECTION_FIT:g} %), so its plant would be fitted to an input far from the rig's; "
                      "longer records (more periods of the set-point) help")
@@ -492,18 +497,22 @@ def _select(pool, rows, select, tolerance, orders, notes):
     """The selected candidate whose G(z) has a continuous preimage (else the next one by the rule)."""
     table = [r for r, _ in rows]
     excluded: set[int] = set()
+    failures: list[str] = []
     while True:
         usable = [r for k, r in enumerate(table) if k not in excluded]
         try:
             row, why = select_candidate(usable, select, tolerance, orders)
         except DataError:
-            raise DesignError("no candidate plant has a continuous-time counterpart (inverse ZOH failed for "
-                              "every one); see the notes of the order table") from None
+            raise DesignError(f"no candidate's G(z) has an accurate continuous-time (inverse ZOH) counterpart, "
+                              f"the last one: {failures[-1]}; try lower orders (--orders)") from None
         index = next(k for k, r in enumerate(table) if r is row and k not in excluded)
         try:
             pool[index].plant
         except ModelError as exc:
-            notes.append(f"{row.route} {row.fit} order {row.order} not selectable: {exc}")
+            # d2c's advice (method='tustin') is for its own callers: here the remedy is the order
+            reason = str(exc).split("; use method")[0]
+            failures.append(f"{row.route} {row.fit} order {row.order}: {reason}")
+            notes.append(f"{row.route} {row.fit} order {row.order} not selectable: {reason}")
             excluded.add(index)
             continue
         return pool[index], rows[index][1], row, why
