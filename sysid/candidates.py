@@ -49,7 +49,7 @@ FITS = ("arx", "oe", "bj")
 PEM_MAX_ORDER = 30       # prediction-error fits above this order cost minutes and are never the answer
 BJ_NOISE_ORDER = 2       # nc = nd of the BJ noise model: enough for a coloured measurement noise
 _FRICTION_GRID = 10      # grid points (ratio 2) of the coarse friction profile
-_PROFILE_ITERATIONS = 20  # LM iterations per point of the profile (warm starts converge fast)
+_PROFILE_ITERATIONS = 20  # LM iterations per point of the profile: it only ranks the levels
 
 
 @dataclass(frozen=True, eq=False)
@@ -273,8 +273,8 @@ def estimate_friction(record: Record, order: int) -> tuple[CoulombFriction, floa
     """Friction level c of an OE fit of ``order`` from the drive u - c s to y, estimated jointly.
 
     A coarse profile of the loss over c (a geometric grid of ratio 2 on [max|u|/1024, max|u|/4]
-    and 0, each point fitted from Steiglitz-McBride and warm-started from the one below, the better
-    kept, so a local minimum of one start does not make the profile jagged) gives the start; c and the polynomials
+    and 0, each point fitted from its own Steiglitz-McBride start: a start carried over from the
+    neighbouring point drags its local minimum along) gives the start; c and the polynomials
     are then refined together by Levenberg-Marquardt (:func:`sysid.pem.oe_input_parameter`).
     Returns the friction, the relative loss decrease it brings over c = 0, and the fit.
     """
@@ -282,17 +282,13 @@ def estimate_friction(record: Record, order: int) -> tuple[CoulombFriction, floa
     top = 0.25 * float(np.max(np.abs(record.u)))
     at = CoulombFriction(0.0, threshold).input_map(record.u, moving, direction)
     grid = np.r_[0.0, top * 2.0 ** -np.arange(_FRICTION_GRID, -1, -1)]
-    models, warm = [], None
+    models = []
     for c in grid:
-        trials = []
-        for start in (None, warm) if warm is not None else (None,):
-            try:
-                trials.append(oe(record.y, at(float(c))[0], order, order, 1, dt=record.dt, name=record.name,
-                                 initial=start, max_iterations=_PROFILE_ITERATIONS))
-            except DataError:
-                continue
-        warm = min(trials, key=lambda m: m.loss) if trials else None
-        models.append(warm)
+        try:
+            models.append(oe(record.y, at(float(c))[0], order, order, 1, dt=record.dt, name=record.name,
+                             max_iterations=_PROFILE_ITERATIONS))
+        except DataError:
+            models.append(None)
     losses = np.array([m.loss if m is not None else math.inf for m in models])
     k = int(np.argmin(losses))
     if not np.isfinite(losses[k]) or top <= 0:

@@ -27,7 +27,6 @@ the unit circle has them reflected inside (MATLAB does the same).
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 

@@ -203,7 +203,7 @@ def _link(plant, controller, duration, frequency):
 
 
 # a slow loop: a motor 2/(s (s + 2)) under a soft PD; dominant closed-loop pole |z| = 0.998 at 4 ms
-SLOW = (control.tf([2.0], [1.0, 2.0, 0.0]), PDController(0.4, 0.05, 20.0), 60.0, 0.05)
+SLOW = (control.tf([2.0], [1.0, 2.0, 0.0]), PDController(0.4, 0.05, 20.0), 40.0, 0.05)
 # a fourth-order plant 50 (s + 20) / ((s + 0.5)(s + 5)(s^2 + 4 s + 400)) under PD
 FOURTH = (control.tf(np.polymul([50.0], [1, 20]), np.polymul(np.polymul([1, 0.5], [1, 5]), [1, 4, 400])),
           PDController(1.0, 0.05, 50.0), 8.0, 0.25)
