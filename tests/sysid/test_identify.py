@@ -46,6 +46,24 @@ def test_recovered_plant_matches_the_truth_within_the_acceptance_band(identified
     assert result.selected.validation_fit >= 95.0
 
 
+@pytest.mark.parametrize("link", [1, 2])
+def test_noise_free_records_stay_within_the_first_release_bounds(link):
+    # issue 10: the noise-free records keep issue 2's bounds (the ARX regressors of orders above the
+    # loop's are rank deficient on such data: those orders are skipped, the others fitted)
+    from ilcdata.reference import PD_GAINS
+
+    truth, low, high, db, deg = ACCEPTANCE[f"link{link}"]
+    rig = VirtualRig(ilcdata.load_model(truth), PDController(**PD_GAINS[link]))
+    est = rig.run(square_wave(8.0, 0.004)[1], name="est.csv")
+    val = rig.run(varying_square_wave(8.0, 0.004, rig.settling_time(), seed=3)[1], name="val.csv")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IdentificationWarning)
+        result = identify(est, val, "3:15")
+    mag, phase = _plant_errors(result.plant, truth, low, high)
+    assert mag < db and phase < deg and result.selected.validation_fit >= 99.0
+    assert any("rank deficient" in note for note in result.notes)
+
+
 @pytest.mark.parametrize("link", list(ACCEPTANCE))
 def test_default_selection_is_parsimonious_and_within_half_a_point(identified, link):
     result = identified(link)
