@@ -89,8 +89,8 @@ class OrderRow:
         Sample time of the fit (s).
     parameters : int
         Number of estimated parameters.
-    aic, fpe, mdl : float
-        Information criteria of the fit (:mod:`sysid.selection`).
+    aic, fpe, mdl : float or None
+        Information criteria of the fit (:mod:`sysid.selection`); None when the loss is zero.
     friction : float or None
         Coulomb friction level of the fit (V).
     whiteness, cross_correlation : float or None
@@ -114,9 +114,9 @@ class OrderRow:
     fit: str = "arx"
     dt: float = 0.0
     parameters: int = 0
-    aic: float = math.nan
-    fpe: float = math.nan
-    mdl: float = math.nan
+    aic: float | None = None
+    fpe: float | None = None
+    mdl: float | None = None
     friction: float | None = None
     whiteness: float | None = None
     cross_correlation: float | None = None
@@ -258,8 +258,9 @@ class Identification:
         lines = [head]
         for r in self.rows:
             mark = " <" if (r.order, r.route, r.fit) == (self.order, self.route, self.fit) else ""
+            aic, fpe, mdl = (math.nan if v is None else v for v in (r.aic, r.fpe, r.mdl))
             lines.append(f"{r.route:>10} {r.fit:>12} {r.order:>5}  {_percent(r.estimation_fit)}  "
-                         f"{_percent(r.validation_fit)}  {r.aic:>10.4g}  {r.fpe:>9.3g}  {r.mdl:>10.4g}  "
+                         f"{_percent(r.validation_fit)}  {aic:>10.4g}  {fpe:>9.3g}  {mdl:>10.4g}  "
                          f"{r.plant_order:>8}  {'yes' if r.stable else 'no':>6}{mark}")
         row = self.selected
         estimated = "diverges" if row.estimation_fit is None else f"{row.estimation_fit:.4f} %"
@@ -483,7 +484,7 @@ def _row(c: Candidate, follow: SetpointFollowing | None):
     row = OrderRow(order=c.order, estimation_fit=c.estimation_fit, validation_fit=follow.fit if follow else None,
                    plant_order=c.plant_order, stable=c.stable, nyquist_pairs=c.nyquist_pairs,
                    residual=c.residual, loss=c.loss, route=c.route, fit=c.fit, dt=float(c.model.dt),
-                   parameters=c.n_parameters, aic=criteria["aic"], fpe=criteria["fpe"], mdl=criteria["mdl"],
+                   parameters=c.n_parameters, **{k: v if math.isfinite(v) else None for k, v in criteria.items()},
                    friction=c.friction.level if c.friction else None,
                    whiteness=test.worst_autocorrelation if test else None,
                    cross_correlation=test.worst_cross_correlation if test else None,

@@ -114,7 +114,7 @@ def select_candidate(rows: Sequence[Any], select: str = "parsimony", tolerance: 
                   "points of it" + (" whose residuals are no more correlated with the input than its best order's "
                                     "(99 %)" if explained else "; no residual test available"))
     else:
-        chosen = _prefer_stable(same, key=lambda r: getattr(r, select))
+        chosen = _prefer_stable(same, key=lambda r: math.inf if getattr(r, select) is None else getattr(r, select))
         reason = f"fit {label} has the best validation fit ({best:.4f} %); its lowest {select.upper()}"
     _warn_at_edge(chosen, orders)
     return chosen, reason

@@ -76,7 +76,8 @@ def test_default_selection_is_parsimonious_and_within_half_a_point(identified, l
     assert all(not r.independent for r in lower)
     assert result.selection["rule"] == "parsimony" and "within 0.5 points" in result.selection["reason"]
     # every row carries the criteria users know
-    assert all(np.isfinite([r.aic, r.fpe, r.mdl]).all() for r in result.rows)
+    assert all(np.isfinite([r.aic, r.fpe, r.mdl]).all() for r in result.rows if r.aic is not None)
+    assert sum(r.aic is not None for r in result.rows) == len(result.rows)   # noisy data: every loss > 0
 
 
 @pytest.mark.parametrize("link, route, fraction", [("link1", "discrete", 0.0), ("link1-realistic", "direct", 0.1225),
