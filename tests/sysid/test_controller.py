@@ -105,5 +105,5 @@ def test_controller_records_name_what_is_wrong(record, message):
 def test_improper_controller_is_refused():
     from sysid.controller import LTIController
 
-    with pytest.raises(ModelError, match=r"'controller': no state-space realization"):
+    with pytest.raises(ModelError, match=r"'controller' is improper: entry \(0, 0\) has numerator degree 2"):
         LTIController(control.tf([1.0, 0.0, 1.0], [1.0, 1.0]))
