@@ -26,7 +26,7 @@ def test_check_reports_unknown_key_with_exit_2(tmp_path, capsys):
     ("[export]\ndt = 0", r"'export.dt' = 0.0; expected a positive number"),
     ('[export]\nformats = "json,xml"', r"'export.formats' = 'json,xml'; expected comma-separated formats among json, mat, c"),
     ("[case]\nlinks = [3]", r"'case.links' = \[3\] is no longer a key; links are tables now: \[links.NAME\]"),
-    ('[identify]\nroute = "other"', r"'identify.route' = 'other'; expected one of 'discrete', 'thesis'"),
+    ('[identify]\nroute = "other"', r"'identify.route' = 'other'; expected one of 'auto', 'discrete', 'thesis', 'direct', 'projection', 'two-stage'"),
     ("[simulate]\nseed = -1", r"'simulate.seed' = -1; expected an integer >= 0"),
     ('[case]\nname = "../../escape"', r"'case.name' = '../../escape'; expected a directory name inside out/"),
     ("[simulate]\ndelta = 2", r"'simulate.delta' = 2.0; expected a number in \[-1, 1\]"),

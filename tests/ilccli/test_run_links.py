@@ -103,7 +103,7 @@ def test_per_link_settings_and_records_reach_the_stages(rig):
     plant = read_artifact(out / "shoulder/identify/plant.json")
     assert Path(plant.provenance["inputs"]["estimation"]["path"]).name == "shoulder-estimation.csv"
     assert plant.payload["controller"]["kp"] == 2.5
-    assert sorted(p.name for p in (out / "base/export").glob("export.*")) == ["export.c", "export.h", "export.json"]
+    assert sorted(p.name for p in (out / "base/export").glob("export.*")) == ["export.c", "export.h", "export.json", "export.npz"]
     trials = {p.name for p in (out / "elbow/simulate").glob("trials-*.json")}
     assert trials == {"trials-design.json", "trials-truth.json"}
 
