@@ -23,7 +23,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any, ClassVar, Mapping, Sequence
 
 import control
 import numpy as np
@@ -106,8 +106,26 @@ class ArxModel:
         return cls(**{**dict(data), **arrays})
 
 
+class _Sweep:
+    """Models of every order of a sweep: indexing by order and the artifact form (SISO and MIMO)."""
+
+    model_type: ClassVar[type]
+
+    def __getitem__(self, order: int):
+        if order not in self.orders:
+            raise ConfigError(f"order {order} is not in the sweep; it holds {self.orders[0]}..{self.orders[-1]}")
+        return self.models[self.orders.index(order)]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"orders": list(self.orders), "models": [m.to_dict() for m in self.models]}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]):
+        return cls(tuple(data["orders"]), tuple(cls.model_type.from_dict(m) for m in data["models"]))
+
+
 @dataclass(frozen=True, eq=False)
-class ArxSweep:
+class ArxSweep(_Sweep):
     """Models of every order of a sweep (``na = nb = n`` for each n, common ``nk``).
 
     Attributes
@@ -119,18 +137,7 @@ class ArxSweep:
 
     orders: tuple
     models: tuple
-
-    def __getitem__(self, order: int) -> ArxModel:
-        if order not in self.orders:
-            raise ConfigError(f"order {order} is not in the sweep; it holds {self.orders[0]}..{self.orders[-1]}")
-        return self.models[self.orders.index(order)]
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"orders": list(self.orders), "models": [m.to_dict() for m in self.models]}
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> "ArxSweep":
-        return cls(tuple(data["orders"]), tuple(ArxModel.from_dict(m) for m in data["models"]))
+    model_type: ClassVar[type] = ArxModel
 
 
 def order_range(spec) -> tuple[int, ...]:
@@ -443,23 +450,12 @@ class MimoArxModel:
 
 
 @dataclass(frozen=True, eq=False)
-class MimoArxSweep:
+class MimoArxSweep(_Sweep):
     """Multi-output models of every order of a sweep (``na = nb = n``, common ``nk``)."""
 
     orders: tuple
     models: tuple
-
-    def __getitem__(self, order: int) -> MimoArxModel:
-        if order not in self.orders:
-            raise ConfigError(f"order {order} is not in the sweep; it holds {self.orders[0]}..{self.orders[-1]}")
-        return self.models[self.orders.index(order)]
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"orders": list(self.orders), "models": [m.to_dict() for m in self.models]}
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> "MimoArxSweep":
-        return cls(tuple(data["orders"]), tuple(MimoArxModel.from_dict(m) for m in data["models"]))
+    model_type: ClassVar[type] = MimoArxModel
 
 
 def arx_mimo(y, u, na: int, nb: int, nk: int = 1, *, dt: float = 1.0, name: str = "data",
