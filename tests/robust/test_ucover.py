@@ -76,3 +76,62 @@ def test_ucover_errors():
         ucover(np.ones((5, 1)), np.ones(50), 1, omega=np.logspace(-1, 2, 50))
     with pytest.raises(ConfigError, match=r"ucover: 'plants': dict; expected a non-empty sequence of systems"):
         ucover({}, Gn, 1)
+
+
+DT = 0.004   # the rig's sample time
+# 2,000 unit-circle frequencies from 1e-2 rad/s to just below the Nyquist frequency pi/DT
+UNIT_CIRCLE = np.logspace(-2, np.log10(np.pi / DT), 2001)[:-1]
+
+
+def _digital_relative_error(G, Gn, omega=UNIT_CIRCLE):
+    from robust import zoh
+
+    return np.abs(freqresp(zoh(G, DT), omega)[:, 0, 0] / freqresp(zoh(Gn, DT), omega)[:, 0, 0] - 1)
+
+
+def test_a_digital_cover_holds_for_the_zoh_models_through_tustin_on_the_unit_circle():
+    from robust import tustin
+
+    G, Gn = ilcdata.load_model("thesis-g2"), ilcdata.load_model("thesis-g2r")   # (4.5) against (4.11)
+    cover = ucover([G], Gn, 3, dt=DT)
+    assert cover.dt == DT and cover.omega[-1] < np.pi / DT and cover.order <= 3
+    # independent check: the Tustin-discretized W2 evaluated on the unit circle (no nu map used)
+    W2d = tustin(cover.system, DT)
+    ratio = _digital_relative_error(G, Gn) / np.abs(freqresp(W2d, UNIT_CIRCLE)[:, 0, 0])
+    assert np.max(ratio) <= 1.0
+    np.testing.assert_allclose(cover.weight, np.abs(freqresp(W2d, cover.omega)[:, 0, 0]), rtol=1e-9)
+    np.testing.assert_allclose(cover.relative[:, 0], _digital_relative_error(G, Gn, cover.omega), rtol=1e-9)
+    # the thesis's W2 does not cover the 4 ms ZOH models (issue 10: 1.63 near (4.5)'s resonance)
+    thesis = _digital_relative_error(G, Gn) / np.abs(freqresp(tustin(ilcdata.load_model("thesis-w2"), DT),
+                                                              UNIT_CIRCLE)[:, 0, 0])
+    assert np.max(thesis) == pytest.approx(1.63, abs=0.01)
+
+
+def test_a_minimum_weight_is_kept_and_the_plants_still_covered():
+    from robust import tustin
+
+    # a plant of our own: second-order lag with a lightly damped mode the nominal omits
+    Gn = control.tf([40.0], [1.0, 12.0, 40.0])
+    G = Gn * control.tf([1.0], [1 / 300.0**2, 2 * 0.05 / 300.0, 1.0])
+    floor = control.tf([0.01, 0.2], [0.002, 1.0])
+    cover = ucover([G], Gn, 3, dt=DT, minimum=floor)
+    W2d, Fd = (np.abs(freqresp(tustin(W, DT), UNIT_CIRCLE)[:, 0, 0]) for W in (cover.system, floor))
+    assert np.all(W2d >= Fd * (1 - 1e-9))             # the assumption kept
+    assert np.max(_digital_relative_error(G, Gn) / W2d) <= 1.0   # the data covered
+    np.testing.assert_allclose(cover.minimum, np.abs(freqresp(floor, 2 / DT * np.tan(cover.omega * DT / 2))[:, 0, 0]),
+                               rtol=1e-12)
+    back = CoverResult.from_dict(cover.to_dict())
+    assert back.dt == DT and np.array_equal(back.minimum, cover.minimum) and np.array_equal(back.relative,
+                                                                                            cover.relative)
+
+
+def test_digital_cover_errors():
+    Gn = ilcdata.load_model("thesis-g2r")
+    G = ilcdata.load_model("thesis-g2")
+    with pytest.raises(DataError, match=r"ucover: 'omega' ends at 1000 rad/s; a digital cover at dt = 0.004 s needs "
+                                        r"frequencies below the Nyquist frequency 785.398"):
+        ucover([G], Gn, 1, dt=DT, omega=np.logspace(-1, 3, 50))
+    with pytest.raises(ConfigError, match=r"ucover: 'dt': -1; expected a positive sample time"):
+        ucover([G], Gn, 1, dt=-1)
+    with pytest.raises(ConfigError, match=r"ucover: 'minimum': expected a continuous weight"):
+        ucover([G], Gn, 1, dt=DT, minimum=control.tf([0.5], [1.0, -0.5], DT))
