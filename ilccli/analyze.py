@@ -5,18 +5,25 @@ Reads the nominal plant and the controller (artifacts or model files), the weigh
 artifact), and an optional filter in the loop (``--filter 10`` is 10/(s+10)); runs
 ``robust.robust_performance`` and writes an "analysis" artifact: peak and frequency, mu of M1,
 their agreement, the bands where (5.1) fails; the curves go to the ``.npz`` sidecar.
+
+A controller designed for the digital loop (``ilc design --dt``: discrete) is analysed in it,
+as the design judged it: the ZOH plant, the weights (and filter) by Tustin, the grid cut at the
+Nyquist frequency, which is added; the artifact's ``dt`` says so (null: continuous).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
+
+import numpy as np
 
 from ilcbase.artifacts import check_output, decode_system, read_artifact, write_artifact
 from ilcbase.errors import ConfigError
-from ilcbase.lti import as_lti
+from ilcbase.lti import as_lti, is_continuous, poles, sample_time
 from ilcbase.progress import status
-from robust import robust_performance
+from robust import robust_performance, tustin, zoh
 
 from .options import frequency_grid, low_pass, system_file, weight
 
@@ -56,13 +63,17 @@ def run(args: argparse.Namespace) -> int:
     W1 = _weight(args.w1, "--w1", controller, "w1", inputs)
     W2 = _weight(args.w2, "--w2", controller, "w2", inputs)
     F = low_pass(args.filter, "--filter", inputs) if args.filter else None
-    result = robust_performance(C, Gn, W1, W2, frequency_grid(args.omega, "--omega"), filter=F)
+    omega = frequency_grid(args.omega, "--omega")
+    dt = None if is_continuous(C) or not poles(C).size else sample_time(C)
+    if dt:
+        Gn, W1, W2, F, omega = _digital_loop(Gn, W1, W2, F, omega, dt)
+    result = robust_performance(C, Gn, W1, W2, omega, filter=F)
     payload = {
         "peak": result.peak, "peak_frequency": result.peak_frequency, "mu_peak": result.mu_peak,
         "mu_peak_frequency": result.mu.peak_frequency, "agreement": result.agreement, "holds": result.holds,
         "violations": result.violations, "filtered": result.filtered,
         "closed_loop_poles": result.closed_loop_poles, "plant": Gn, "controller": C, "w1": W1, "w2": W2,
-        "filter": F,
+        "filter": F, "dt": dt,
     }
     arrays = {"omega": result.omega, "direct": result.direct, "nominal": result.nominal,
               "stability": result.stability, "mu_upper": result.mu.upper, "mu_lower": result.mu.lower}
@@ -70,6 +81,14 @@ def run(args: argparse.Namespace) -> int:
     written = write_artifact(output, "analysis", payload, arrays=arrays, inputs=inputs, config=config)
     _summary(result, written)
     return 0
+
+
+def _digital_loop(Gn, W1, W2, F, omega, dt):
+    """The loop a digital design runs in: ZOH plant, Tustin weights and filter, the grid up to pi/dt."""
+    nyquist = math.pi / dt
+    grid = np.append(omega[omega < nyquist], nyquist)
+    return (zoh(Gn, dt, name="--plant"), tustin(W1, dt, name="W1"), tustin(W2, dt, name="W2"),
+            None if F is None else tustin(F, dt, name="--filter"), grid)
 
 
 def _read_artifact(path: str, option: str):

@@ -194,7 +194,7 @@ def _resolve_paths(config: dict[str, Any], base: Path) -> None:
 
 def _resolve_stage_paths(tables: dict[str, Any], base: Path) -> None:
     design, sim = tables["design"], tables["simulate"]
-    for key in ("w1", "w2"):
+    for key in ("w1", "w2", "cover_minimum"):
         design[key] = _spec(design[key], base)
     sim["w1"] = {k: _spec(v, base) for k, v in sim["w1"].items()}
     sim["filter"], sim["reference"] = _spec(sim["filter"], base), resolve_path(sim["reference"], base)

@@ -17,6 +17,16 @@ peak is on the unit circle up to the Nyquist frequency, and ``ilc export`` write
 controller as designed. The payload's ``dt`` states the design's sample time (null for a
 continuous design, the default and ``--continuous``).
 
+``--w2 cover`` takes W2 from the data (issue 10): ``robust.ucover`` of the uncertainty set of
+the plant artifact given by ``--uncertainty`` (``ilc identify``: the sweep's stable plants, the
+selected one and bootstrap re-identifications) against Gn, of order at most ``--cover-order``,
+at least ``--cover-minimum`` when given (an assumption the data cannot test, e.g. the thesis's
+(5.10)). With ``--dt`` the cover holds for the ZOH models on the unit circle through W2's
+Tustin image, as the digital design sees it. The artifact's ``cover`` states its order, the
+plants, how far the thesis's W2 (5.10) is from covering the same data and where; the ``.npz``
+holds ``cover_omega``, ``cover_relative`` (|G_i/Gn - 1| per plant), ``cover_envelope``,
+``cover_weight``, ``cover_thesis_w2`` and ``cover_minimum``.
+
 When robust performance (5.1) is not achieved the artifact is still written, the summary
 says "robust performance NOT achieved", and ``--require-rp`` makes the exit code 3.
 """
@@ -30,11 +40,11 @@ from pathlib import Path
 import control
 import numpy as np
 
-from ilcbase.artifacts import write_artifact
+from ilcbase.artifacts import decode_system, read_artifact, write_artifact
 from ilcbase.errors import ConfigError
 from ilcbase.lti import freqresp
 from ilcbase.progress import status
-from robust import design_rilc
+from robust import design_rilc, ucover, uncertainty_weight
 
 from .options import frequency_grid, low_pass, system_file, weight
 
@@ -44,6 +54,9 @@ __all__ = ["register", "run"]
 
 _PLANT_KINDS = ("nominal", "plant", "model")
 _CHECK_DEFAULT = "1e-3:1e5:3000"
+_COVER = "cover"
+# The thesis's W2 (5.10), beside which a cover is reported.
+_THESIS_W2 = {"tau": 0.01, "r0": 0.5, "rinf": 2.0}
 
 
 def register(subparsers) -> None:
@@ -56,7 +69,13 @@ def register(subparsers) -> None:
     parser.add_argument("--w1", default="thesis", metavar="SPEC",
                         help="ILC filter W1: preset (thesis, unity, high) or TF text, e.g. '1/(0.09s+1)' (default thesis)")
     parser.add_argument("--w2", default="tau=0.01,r0=0.5,rinf=2", metavar="SPEC",
-                        help="uncertainty weight (5.10): 'tau=..,r0=..,rinf=..' or TF text (default the thesis's)")
+                        help="uncertainty weight (5.10): 'tau=..,r0=..,rinf=..', TF text, a model file, or 'cover': "
+                        "from the data of --uncertainty (default the thesis's)")
+    parser.add_argument("--uncertainty", metavar="PLANT.json", help="with --w2 cover: the plant artifact (ilc identify) "
+                        "whose uncertainty set W2 covers")
+    parser.add_argument("--cover-order", type=int, default=3, help="with --w2 cover: highest order of W2 (default 3)")
+    parser.add_argument("--cover-minimum", metavar="SPEC", help="with --w2 cover: a weight W2 may not fall below, "
+                        "e.g. the thesis's 'tau=0.01,r0=0.5,rinf=2' (default none)")
     timebase = parser.add_mutually_exclusive_group()
     timebase.add_argument("--dt", type=float, metavar="SECONDS",
                           help="design for the digital loop at this sample time (the rig: 0.004): ZOH plant, "
@@ -85,18 +104,26 @@ def register(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     inputs = {"plant": args.plant}
     Gn = system_file(args.plant, "NOMINAL.json", kinds=_PLANT_KINDS)
-    W1, W2 = weight(args.w1, "--w1", inputs), weight(args.w2, "--w2", inputs)
+    W1 = weight(args.w1, "--w1", inputs)
     F = low_pass(args.filter, "--filter", inputs) if args.filter else None
     dt = _sample_time(args)
+    cover = _cover(args, Gn, dt, inputs)
+    W2 = weight(args.w2, "--w2", inputs) if cover is None else cover[0].system
     omega = _design_grid(args.omega, dt)
     check = _check_grid(args.check, dt)
     design = design_rilc(Gn, W1, W2, dt=dt, filter=F, omega=omega, omega_check=check,
                          max_iterations=args.max_iterations, max_reduced_order=args.max_order,
                          reduce_rtol=args.reduce_rtol, callback=_progress)
     payload, arrays = _artifact(design)
+    if cover is not None:
+        payload["cover"], cover_arrays = _cover_record(*cover, args)
+        arrays.update(cover_arrays)
     config = {k: getattr(args, k) for k in ("w1", "w2", "filter", "omega", "check", "max_iterations",
-                                            "max_order", "reduce_rtol", "dt")}
+                                            "max_order", "reduce_rtol", "dt", "uncertainty", "cover_order",
+                                            "cover_minimum")}
     written = write_artifact(args.output, "controller", payload, arrays=arrays, inputs=inputs, config=config)
+    if cover is not None:
+        _cover_summary(payload["cover"])
     _summary(design, written)
     if args.require_rp and not design.rp_achieved:
         return EXIT_RP_NOT_ACHIEVED
@@ -109,6 +136,60 @@ def _sample_time(args):
     if not (math.isfinite(args.dt) and args.dt > 0):
         raise ConfigError(f"--dt {args.dt!r}: expected a positive sample time in seconds, e.g. 0.004")
     return float(args.dt)
+
+
+def _cover(args, Gn, dt, inputs):
+    """(cover, plant labels and kinds, thesis W2 shortfall) for --w2 cover; None for a given W2."""
+    if args.w2.strip().lower() != _COVER:
+        for option in ("uncertainty", "cover_minimum"):
+            if getattr(args, option) is not None:
+                raise ConfigError(f"--{option.replace('_', '-')} is used with --w2 cover only; got --w2 {args.w2!r}")
+        return None
+    if args.uncertainty is None:
+        raise ConfigError("--w2 cover needs --uncertainty PLANT.json: the plant artifact of `ilc identify` whose "
+                          "uncertainty set the weight is to cover")
+    if args.cover_order < 0:
+        raise ConfigError(f"--cover-order {args.cover_order}: expected an integer >= 0")
+    path = Path(args.uncertainty)
+    if not path.is_file():
+        raise ConfigError(f"--uncertainty '{path}': file not found")
+    inputs["uncertainty"] = str(path)
+    plants = read_artifact(path, "plant").payload.get("uncertainty", {}).get("plants") or []
+    if not plants:
+        raise ConfigError(f"--uncertainty '{path}': the plant artifact has no uncertainty set ('uncertainty.plants' "
+                          "is empty); identify again with `ilc identify` (it keeps the sweep's and bootstrap plants)")
+    systems = [decode_system(p["system"], f"'{path}', field 'uncertainty.plants[{k}].system'")
+               for k, p in enumerate(plants)]
+    minimum = weight(args.cover_minimum, "--cover-minimum", inputs) if args.cover_minimum else None
+    result = ucover(systems, Gn, args.cover_order, dt=dt, minimum=minimum)
+    return result, [(p["label"], p["kind"]) for p in plants], result.shortfall(uncertainty_weight(**_THESIS_W2))
+
+
+def _cover_record(result, plants, thesis, args):
+    """The artifact's ``cover`` and its arrays."""
+    record = {"order": result.order, "peak_ratio": result.peak_ratio, "overbound": result.overbound,
+              "tried": [list(t) for t in result.tried], "dt": result.dt, "uncertainty": str(args.uncertainty),
+              "minimum": args.cover_minimum, "plants": [{"label": l, "kind": k} for l, k in plants],
+              "thesis_w2": {"spec": ",".join(f"{k}={v:g}" for k, v in _THESIS_W2.items()), **thesis.to_dict()}}
+    arrays = {"cover_omega": result.omega, "cover_relative": result.relative, "cover_envelope": result.envelope,
+              "cover_weight": result.weight, "cover_thesis_w2": result.envelope / thesis.ratio}
+    if result.minimum is not None:
+        arrays["cover_minimum"] = result.minimum
+    return record, arrays
+
+
+def _cover_summary(cover) -> None:
+    where = "the ZOH models on the unit circle" if cover["dt"] else "the plants"
+    floor = f", at least {cover['minimum']}" if cover["minimum"] else ""
+    print(f"W2 from the data: the order-{cover['order']} cover of {len(cover['plants'])} plants of "
+          f"'{Path(cover['uncertainty']).name}' ({where}{floor}); mean over-bound {cover['overbound']:.3g} dB")
+    t = cover["thesis_w2"]
+    if t["covers"]:
+        print(f"the thesis's W2 (5.10) covers the same data (largest |G/Gn - 1| / |W2| {t['peak']:.3g})")
+    else:
+        bands = ", ".join(f"{a:.4g}-{b:.4g}" for a, b in t["bands"])
+        print(f"the thesis's W2 (5.10) does not cover the data: |G/Gn - 1| / |W2| up to {t['peak']:.3g} at "
+              f"{t['frequency']:.4g} rad/s (above 1 in {bands} rad/s)")
 
 
 def _design_grid(text, dt):

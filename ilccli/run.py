@@ -5,9 +5,14 @@ the configuration (:mod:`ilccli.configuration`) and writing into its stage direc
 in :mod:`reports.layout`), so ``ilc run`` is exactly the sequence of commands the docs walk
 through. Stages form a DAG (each names the stages it needs, :mod:`ilccli.pipeline`); a link's
 stages are ``<link>/identify`` ... ``<link>/simulate``, the case-level ones ``thesis/analyze``,
-``thesis/reference`` and ``arm/adaptive``. A stage's printed summary goes to
-``out/<case>/log.txt``; the console gets one line per stage (and the stages' own progress
-lines) unless ``--quiet``.
+``thesis/export`` (the thesis controller at 4 ms), ``thesis/reference`` and ``arm/adaptive``.
+A stage's printed summary goes to ``out/<case>/log.txt``; the console gets one line per stage
+(and the stages' own progress lines) unless ``--quiet``.
+
+What ships is what is validated: each link's controller is designed at the sample time it is
+exported for (``design.continuous = false``), exported after the sampled-data check with the
+nominal and, when the link's true plant is known, the true plant, and the simulate stage runs
+the exported controller (``ilc simulate EXPORT.json``), with and without the rig's effects.
 """
 
 from __future__ import annotations
@@ -70,7 +75,7 @@ def build_stages(config: dict[str, Any], log) -> list[Stage]:
     for name, link in config["links"].items():
         stages += [_LINK_STAGES[stage](name, link, log) for stage in _ordered(link["stages"])]
     if config["analyze"]["thesis_controller"]:
-        stages.append(_thesis_analysis(config, log))
+        stages += [_thesis_analysis(config, log), _thesis_export(log)]
     if config["case"]["compare_with_thesis"]:
         stages.append(_thesis_reference())
     if config["adaptive"]["enabled"]:
@@ -89,7 +94,7 @@ def _identify(name, link, log) -> Stage:
     for key, record in records.items():
         if Path(record).suffix.lower() != ".mat" and sidecar_path(record).is_file():
             inputs[f"{key}-sidecar"] = str(sidecar_path(record))   # the sidecar holds dt and the controller
-    options = ["--orders", ident["orders"], "--route", ident["route"], "--discretization", link["discretization"]]
+    options = ["--orders", ident["orders"], *identify_options(ident), "--discretization", link["discretization"]]
     if link["controller"]:
         options += ["--controller", link["controller"]]
         if Path(link["controller"]).is_absolute():
@@ -105,6 +110,21 @@ def _identify(name, link, log) -> Stage:
                                 "-o", c.directory / "plant.json"]], {"plant": "plant.json"}, inputs=inputs)
 
 
+def identify_options(ident: dict[str, Any]) -> list:
+    """The `ilc identify` options of an [identify] table (route, selection, fits, friction, bootstrap, ...)."""
+    options = ["--route", ident["route"], "--select", ident["select"], "--tolerance", ident["tolerance"],
+               "--friction", ident["friction"], "--bootstrap", ident["bootstrap"], "--seed", ident["seed"],
+               "--dc-accuracy", ident["dc_accuracy"]]
+    if ident["fits"]:
+        options += ["--fits", ident["fits"]]
+    return options + ([] if ident["decimate"] else ["--no-decimate"])
+
+
+def design_dt(link: dict[str, Any]) -> float | None:
+    """The sample time a link's controller is designed for: the rate it is exported at (None: continuous)."""
+    return None if link["design"]["continuous"] else link["export"].get("dt", link.get("dt"))
+
+
 def _reduce(name, link, log) -> Stage:
     red = link["reduce"]
     return _command(f"{name}/reduce", log, red, [f"{name}/identify"],
@@ -113,10 +133,21 @@ def _reduce(name, link, log) -> Stage:
 
 
 def _design(name, link, log) -> Stage:
-    des = link["design"]
-    inputs = {k: des[k] for k in ("w1", "w2") if des[k].endswith(".json")}
-    return _command(f"{name}/design", log, des, [f"{name}/reduce"],
-                    lambda c: [["design", _up(c, "reduce", "nominal"), "--w1", des["w1"], "--w2", des["w2"],
+    des, dt = link["design"], design_dt(link)
+    inputs = {k: des[k] for k in ("w1", "w2", "cover_minimum") if des[k].endswith(".json")}
+    cover = des["w2"] == "cover"
+    timebase = ["--continuous"] if dt is None else ["--dt", dt]
+
+    def weights(c):
+        if not cover:
+            return ["--w2", des["w2"]]
+        return ["--w2", "cover", "--uncertainty", _up(c, "identify", "plant"), "--cover-order", des["cover_order"],
+                *(["--cover-minimum", des["cover_minimum"]] if des["cover_minimum"] else [])]
+
+    # the cover is made from the identification's uncertainty set, so the stage needs identify
+    needs = [f"{name}/reduce", *([f"{name}/identify"] if cover else [])]
+    return _command(f"{name}/design", log, {**des, "dt": dt}, needs,
+                    lambda c: [["design", _up(c, "reduce", "nominal"), "--w1", des["w1"], *weights(c), *timebase,
                                 "--max-iterations", des["max_iterations"], "--max-order", des["max_order"],
                                 "--reduce-rtol", des["reduce_rtol"], "--check", des["check"],
                                 "-o", c.directory / "controller.json"]], {"controller": "controller.json"},
@@ -144,12 +175,16 @@ def _analyze(name, link, log) -> Stage:
 
 
 def _export(name, link, log) -> Stage:
-    exp = {**link["export"], "dt": link["export"].get("dt", link.get("dt"))}
+    exp = {**link["export"], "dt": link["export"].get("dt", link.get("dt")), "truth": link["truth"]}
+    # checked with the nominal and, on a virtual rig, the true plant: refused (exit 3) when unstable
+    truth = ["--truth", link["truth"]] if link["truth"] else []
+    inputs = {"truth": link["truth"]} if link["truth"] else {}
     return _command(f"{name}/export", log, exp, [f"{name}/design"],
                     lambda c: [["export", _up(c, "design", "controller"), "--dt", exp["dt"], "--format",
-                                exp["formats"], "--name", exp["name"],
+                                exp["formats"], "--name", exp["name"], *truth,
                                 *(["--prewarp", exp["prewarp"]] if exp["prewarp"] else []),
-                                "-o", c.directory / "export"]], export_files(exp["formats"]))
+                                *(["--force"] if exp["force"] else []),
+                                "-o", c.directory / "export"]], export_files(exp["formats"]), inputs=inputs)
 
 
 def export_files(formats: str) -> dict[str, str]:
@@ -160,7 +195,11 @@ def export_files(formats: str) -> dict[str, str]:
 
 
 def simulation_runs(link: dict[str, Any]) -> dict[str, list[str]]:
-    """Variant name -> the `ilc simulate` flags of that run (the report names them the same way)."""
+    """Variant name -> the `ilc simulate` flags of that run (the report names them the same way).
+
+    Every run is of the exported controller. "rig" adds the rig's encoder quantization,
+    measurement noise and command saturation at the reference's amplitude, "rig-<A>" the same
+    at amplitude A (deg), on the plant of the first W1's run."""
     sim = link["simulate"]
     first = next(iter(sim["w1"].values()))
     base = ["--w1", first] if first else []
@@ -169,26 +208,43 @@ def simulation_runs(link: dict[str, Any]) -> dict[str, list[str]]:
         runs["filter"] = [*base, "--filter", sim["filter"]]
     if sim["truth"] and link["truth"]:
         runs["truth"] = [*base, "--truth", link["truth"]]
+    if sim["rig"]:
+        effects = [*base, *rig_options(sim)]
+        runs["rig"] = effects
+        runs.update({rig_variant(a): [*effects, "--amplitude", a] for a in sim["rig_amplitudes"]})
     return runs
 
 
+def rig_options(sim: dict[str, Any]) -> list:
+    """The rig effects of a [simulate] table as `ilc simulate` options (a zero leaves the effect out)."""
+    effects = (("--quantization", sim["quantization"]), ("--noise", sim["noise"]), ("--saturation", sim["saturation"]))
+    return [item for option, value in effects if value for item in (option, value)]
+
+
+def rig_variant(amplitude: float) -> str:
+    """The name of the rig-effects run at another amplitude, e.g. "rig-50"."""
+    return f"rig-{amplitude:g}"
+
+
 def _simulate(name, link, log) -> Stage:
-    sim = {**link["simulate"], "dt": link["simulate"].get("dt", link.get("dt"))}
+    # the trials run the exported controller at the sample time it was exported for
+    sim = link["simulate"]
     runs = simulation_runs(link)
     first = next(iter(sim["w1"]))
     common = ["--delta", sim["delta"], "--iterations", sim["iterations"], "--amplitude", sim["amplitude"],
-              "--omega", sim["omega"], "--duration", sim["duration"], "--dt", sim["dt"], "--seed", sim["seed"]]
+              "--omega", sim["omega"], "--duration", sim["duration"], "--seed", sim["seed"]]
     inputs = {"truth": link["truth"]} if "truth" in runs else {}
     inputs.update({f"w1-{k}": v for k, v in sim["w1"].items() if v.endswith(".json")})
 
     def commands(c):
-        controller = _up(c, "design", "controller")
-        return [["simulate", controller, *flags, *common,
+        controller = _up(c, "export", "export")
+        # a later --amplitude (a rig run's) overrides the reference's in `common`
+        return [["simulate", controller, *common, *flags,
                  *(["--monte-carlo", sim["monte_carlo"]] if variant == first and sim["monte_carlo"] else []),
                  "-o", c.directory / f"trials-{variant}.json"] for variant, flags in runs.items()]
 
     settings = {**sim, "runs": runs}
-    return _command(f"{name}/simulate", log, settings, [f"{name}/design"], commands,
+    return _command(f"{name}/simulate", log, settings, [f"{name}/export"], commands,
                     {variant: f"trials-{variant}.json" for variant in runs}, inputs=inputs)
 
 
@@ -204,6 +260,21 @@ def _thesis_analysis(config, log) -> Stage:
         lambda c: [["analyze", "--plant", plant, "--controller", controller, "--w1", "thesis", "--w2",
                     "tau=0.01,r0=0.5,rinf=2", *flags, "-o", c.directory / file] for flags, file in runs],
         _outputs(runs), inputs={"plant": plant, "controller": controller})
+
+
+# The thesis rig's sample time (sec. 4.2: the records' 4 ms).
+THESIS_DT = 0.004
+
+
+def _thesis_export(log) -> Stage:
+    """The thesis controller exported at the thesis rig's 4 ms and checked in the sampled-data
+    loop with (4.11) and (4.5): the figures the report sets beside this run's export."""
+    files = {name: ilcdata.path(f"{name}.json") for name in ("thesis-controller", "thesis-g2r", "thesis-g2")}
+    return _command(
+        "thesis/export", log, {"dt": THESIS_DT}, [],
+        lambda c: [["export", files["thesis-controller"], "--dt", THESIS_DT, "--plant", files["thesis-g2r"],
+                    "--truth", files["thesis-g2"], "--w1", "thesis", "--w2", "tau=0.01,r0=0.5,rinf=2",
+                    "--format", "json", "-o", c.directory / "export"]], {"export": "export.json"}, inputs=files)
 
 
 def _thesis_reference() -> Stage:

@@ -17,8 +17,10 @@ from typing import Any, Callable
 
 from ilcbase.errors import ConfigError
 from sysid.arx import order_range
+from sysid.candidates import FITS
 from sysid.controller import DISCRETIZATIONS
 from sysid.identify import ROUTES
+from sysid.selection import SELECTION_RULES
 
 from .configuration import LINK_STAGES
 
@@ -28,13 +30,14 @@ ADAPTIVE_VARIANTS = ("sgn", "filtered", "sat", "sgn-noise")
 EXPORT_FORMATS = ("json", "mat", "c")
 RESERVED_GROUPS = ("thesis", "arm", "report")
 # What each link stage needs before it (the pipeline's DAG, thesis chapters 4 and 5).
+# The simulate stage runs the exported controller, so it needs "export".
 NEEDS = {"identify": (), "reduce": ("identify",), "design": ("reduce",), "analyze": ("design",),
-         "export": ("design",), "simulate": ("design",)}
+         "export": ("design",), "simulate": ("export",)}
 _CASE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 _LINK_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]*")
 _VARIANT_NAME = re.compile(r"[a-z][a-z0-9_]*")
 _C_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
-_RESERVED_VARIANTS = ("filter", "truth")
+_RESERVED_VARIANTS = ("filter", "truth", "rig")
 # Arrays a run may hold at once, as a fraction of the machine's memory.
 _MEMORY_FRACTION = 0.5
 
@@ -122,6 +125,21 @@ def _link(name, link, problem):
     _choice(link, "thesis_link", (0, 1, 2), prefix, problem)
     if "dt" in link:
         _positive(link, "dt", prefix, problem)
+    _sample_times(link, prefix, problem)
+
+
+def _sample_times(link, prefix, problem):
+    """A digital design needs the rate it is exported at; the trials run at the export's rate."""
+    exported = link["export"].get("dt", link.get("dt"))
+    if "design" in link["stages"] and not link["design"]["continuous"]:
+        problem.check(exported is not None, f"{prefix}.design.continuous", False,
+                      f"true, or a sample time for the digital design: {prefix}.dt (or export.dt); the link's "
+                      "records give none")
+    sim = link["simulate"]
+    if "simulate" in link["stages"] and "dt" in sim and exported is not None:
+        problem.check(math.isclose(sim["dt"], exported, rel_tol=1e-12), f"{prefix}.simulate.dt", sim["dt"],
+                      f"the export's sample time {exported:g} s (the trials run the exported controller), or no "
+                      "simulate.dt")
 
 
 def _file(path, key, problem, required=False):
@@ -137,6 +155,24 @@ def _identify(table, prefix, problem):
     except ConfigError as exc:
         problem(f"{prefix}.orders", table["orders"], f"LOW:HIGH with 1 <= LOW <= HIGH, e.g. 3:15 ({_first_line(exc)})")
     _choice(table, "route", ROUTES, prefix, problem)
+    _choice(table, "select", SELECTION_RULES, prefix, problem)
+    _at_least(table, "tolerance", 0, prefix, problem, integer=False)
+    fits = [f.strip() for f in table["fits"].split(",")] if table["fits"] else []
+    problem.check(all(f in FITS for f in fits) and len(set(fits)) == len(fits), f"{prefix}.fits", table["fits"],
+                  f"\"\" or comma-separated kinds of fit among {', '.join(FITS)}, each once, e.g. \"arx,oe\"")
+    problem.check(table["friction"] in ("auto", "none") or _level(table["friction"]), f"{prefix}.friction",
+                  table["friction"], "\"auto\", \"none\" or a friction level in V >= 0 as text, e.g. \"0.3\"")
+    _at_least(table, "bootstrap", 0, prefix, problem)
+    _at_least(table, "seed", 0, prefix, problem)
+    problem.check(_number(table["dc_accuracy"]) and 0 < table["dc_accuracy"] < 1, f"{prefix}.dc_accuracy",
+                  table["dc_accuracy"], "a relative accuracy between 0 and 1, e.g. 0.03")
+
+
+def _level(text: str) -> bool:
+    try:
+        return math.isfinite(float(text)) and float(text) >= 0
+    except ValueError:
+        return False
 
 
 def _reduce(table, prefix, problem):
@@ -147,8 +183,12 @@ def _reduce(table, prefix, problem):
 def _design(table, prefix, problem):
     from .options import frequency_grid
 
-    for key in ("w1", "w2"):
-        _weight(table[key], f"{prefix}.{key}", problem)
+    _weight(table["w1"], f"{prefix}.w1", problem)
+    if table["w2"] != "cover":
+        _weight(table["w2"], f"{prefix}.w2", problem)
+    _at_least(table, "cover_order", 0, prefix, problem)
+    if table["cover_minimum"]:
+        _weight(table["cover_minimum"], f"{prefix}.cover_minimum", problem)
     _at_least(table, "max_iterations", 1, prefix, problem)
     _at_least(table, "max_order", 1, prefix, problem)
     problem.check(_number(table["reduce_rtol"]) and 0 < table["reduce_rtol"] < 1, f"{prefix}.reduce_rtol",
@@ -187,12 +227,17 @@ def _simulate(table, prefix, problem):
     problem.check(_number(table["delta"]) and -1 <= table["delta"] <= 1, f"{prefix}.delta", table["delta"],
                   "a number in [-1, 1] (the admissible Delta the design covers)")
     _at_least(table, "iterations", 1, prefix, problem)
+    for key in ("quantization", "noise", "saturation"):
+        _at_least(table, key, 0, prefix, problem, integer=False)
+    amplitudes = table["rig_amplitudes"]
+    problem.check(all(_number(a) and a > 0 for a in amplitudes) and len(set(amplitudes)) == len(amplitudes),
+                  f"{prefix}.rig_amplitudes", amplitudes, "positive amplitudes in degrees, each once, e.g. [50.0]")
     _at_least(table, "monte_carlo", 0, prefix, problem)
     _at_least(table, "seed", 0, prefix, problem)
     problem.check(bool(table["w1"]), f"{prefix}.w1", table["w1"], "at least one learning filter, e.g. { design = \"\" }")
     for name, spec in table["w1"].items():
         problem.check(bool(_VARIANT_NAME.fullmatch(name)) and name not in _RESERVED_VARIANTS, f"{prefix}.w1", name,
-                      "names of lower-case letters, digits and '_', not 'filter' or 'truth'")
+                      "names of lower-case letters, digits and '_', not 'filter', 'truth' or 'rig'")
         if spec:
             _weight(spec, f"{prefix}.w1.{name}", problem)
     if table["filter"]:

@@ -3,7 +3,7 @@
 from .tfparse import parse_tf
 from .weights import W1_PRESETS, check_weight, parse_weight, performance_weight, uncertainty_weight
 from .uncertainty import perturbed_plant
-from .ucover import CoverResult, ucover
+from .ucover import CoverResult, Shortfall, ucover
 from .lft import lft_lower, lft_upper
 from .blocks import BlockStructure, block_structure
 from .mussv import MussvResult, mussv, structured_singular_value
@@ -32,6 +32,7 @@ __all__ = [
     "uncertainty_weight",
     "perturbed_plant",
     "CoverResult",
+    "Shortfall",
     "ucover",
     "lft_lower",
     "lft_upper",

@@ -58,13 +58,42 @@ from .dfit import fit_magnitude
 from .sampled import zoh
 from .weights import check_weight
 
-__all__ = ["CoverResult", "ucover", "TIGHTNESS", "FIT_POINTS"]
+__all__ = ["CoverResult", "Shortfall", "ucover", "TIGHTNESS", "FIT_POINTS"]
 
 TIGHTNESS = 1.0            # dB of mean over-bound an extra order must save to be taken
 FIT_POINTS = 300           # frequencies the magnitude fit sees (step 2)
 _REWEIGHTS = 2             # upper-fit passes (step 2)
 _UNDER_WEIGHT = 20.0       # weight growth per unit of log under-bound
 _GRID = (1e-2, 1e4, 2000)
+
+
+@dataclass(frozen=True, eq=False)
+class Shortfall:
+    """Where a given weight fails to cover the data a cover was made from.
+
+    Attributes
+    ----------
+    ratio : ndarray
+        envelope / |W| on the cover's grid (above 1: a plant of the set lies outside W).
+    peak, frequency : float
+        Its maximum and where (rad/s).
+    bands : tuple of (float, float)
+        Grid intervals (rad/s) where the ratio exceeds 1, edges at the first and last grid
+        point of each run.
+    """
+
+    ratio: np.ndarray
+    peak: float
+    frequency: float
+    bands: tuple
+
+    @property
+    def covers(self) -> bool:
+        return not self.bands
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"peak": self.peak, "frequency": self.frequency, "bands": [list(b) for b in self.bands],
+                "covers": self.covers}
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,6 +146,18 @@ class CoverResult:
         g, n = np.asarray(responses), np.asarray(nominal_response)
         rel = np.abs(g / (n[:, None] if g.ndim == 2 else n) - 1)
         return rel / (self.weight[:, None] if g.ndim == 2 else self.weight)
+
+    def shortfall(self, weight) -> Shortfall:
+        """How far a weight W (e.g. the thesis's W2 (5.10)) is from covering this cover's data;
+        a digital cover compares W's Tustin image on the unit circle, as the design sees it."""
+        W = check_weight(weight, "shortfall 'weight'")
+        fit_omega = self.omega if self.dt is None else w_frequency(self.omega, self.dt)
+        ratio = self.envelope / np.abs(freqresp(W, fit_omega)[:, 0, 0])
+        above = np.flatnonzero(ratio > 1.0)
+        runs = np.split(above, np.flatnonzero(np.diff(above) > 1) + 1) if above.size else []
+        bands = tuple((float(self.omega[r[0]]), float(self.omega[r[-1]])) for r in runs)
+        k = int(np.argmax(ratio))
+        return Shortfall(ratio, float(ratio[k]), float(self.omega[k]), bands)
 
     def to_dict(self) -> dict[str, Any]:
         optional = {name: None if getattr(self, name) is None else encode_array(getattr(self, name))

@@ -69,3 +69,23 @@ def test_destabilizing_controller_exits_2(tmp_path, capsys):
     assert main(["analyze", "--plant", PLANT, "--controller", str(bad), *WEIGHTS, "-o", str(out)]) == 2
     assert "does not stabilize the plant" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_a_discrete_controller_is_analysed_in_its_digital_loop(tmp_path):
+    """A controller designed for the digital loop (here the thesis's, by Tustin at 4 ms) is judged on the
+    unit circle with the ZOH plant and Tustin weights: the peak equals robust.sampled_loop's."""
+    from robust import sampled_loop, tustin
+
+    dt = 0.004
+    discrete = tmp_path / "discrete.json"
+    write_artifact(discrete, "controller", {"system": tustin(ilcdata.load_model("thesis-controller"), dt),
+                                            "w1": ilcdata.load_model("thesis-w1"),
+                                            "w2": ilcdata.load_model("thesis-w2")})
+    out = tmp_path / "analysis.json"
+    assert main(["-q", "analyze", "--plant", PLANT, "--controller", str(discrete), "-o", str(out)]) == 0
+    artifact = read_artifact(out, "analysis")
+    assert artifact.payload["dt"] == dt and artifact.array("omega")[-1] == pytest.approx(np.pi / dt, rel=1e-15)
+    loop = sampled_loop(ilcdata.load_model("thesis-controller"), ilcdata.load_model("thesis-g2r"), dt,
+                        ilcdata.load_model("thesis-w1"), ilcdata.load_model("thesis-w2"))
+    # both refine the peak between grid points of different grids: 1e-6 relative
+    assert artifact.payload["peak"] == pytest.approx(loop.rp_peak, rel=1e-6)

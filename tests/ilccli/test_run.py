@@ -167,7 +167,7 @@ def test_changing_a_weight_reruns_design_and_after_not_identification(case, tmp_
     assert main(["-q", "run", str(config), "--out", str(copy)]) == 0
     status = _statuses(copy)
     assert {k: v for k, v in status.items() if v == "cached"}.keys() == {
-        "link2/identify", "link2/reduce", "thesis/analyze", "thesis/reference", "arm/adaptive"}
+        "link2/identify", "link2/reduce", "thesis/analyze", "thesis/export", "thesis/reference", "arm/adaptive"}
     assert read_artifact(copy / "link2/design/controller.json").provenance["config"]["w1"] == "1/(0.1s+1)"
 
 

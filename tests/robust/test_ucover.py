@@ -135,3 +135,16 @@ def test_digital_cover_errors():
         ucover([G], Gn, 1, dt=-1)
     with pytest.raises(ConfigError, match=r"ucover: 'minimum': expected a continuous weight"):
         ucover([G], Gn, 1, dt=DT, minimum=control.tf([0.5], [1.0, -0.5], DT))
+
+
+def test_shortfall_names_where_a_weight_fails_to_cover_the_data():
+    Gn = ilcdata.load_model("thesis-g2r")
+    W = control.tf([0.01, 0.5], [0.005, 1.0])
+    plants = [perturbed_plant(Gn, 1.5 * W, 1.0)]   # 1.5 times W: W under-covers by 1.5 everywhere
+    omega = np.logspace(-2, 4, 300)
+    cover = ucover(plants, Gn, 1, omega=omega)
+    short = cover.shortfall(W)
+    assert short.peak == pytest.approx(1.5, rel=1e-9) and not short.covers
+    assert short.bands == ((omega[0], omega[-1]),)
+    wide = cover.shortfall(3 * W)
+    assert wide.covers and wide.peak == pytest.approx(0.5, rel=1e-9) and wide.to_dict()["bands"] == []
