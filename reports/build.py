@@ -20,7 +20,8 @@ from ilcbase.errors import ArtifactError
 
 from .adaptive import adaptive_section
 from .comparison import comparison_section
-from .design import design_section, export_section
+from .design import design_section
+from .digital import digital_sections
 from .document import Document
 from .html import write_html
 from .identification import identification_section, reduction_section
@@ -47,7 +48,7 @@ class ReportFiles:
 
 SECTIONS: tuple[Callable[[Case], list], ...] = (
     summary_section, comparison_section, identification_section, reduction_section, design_section,
-    performance_section, export_section, learning_section, adaptive_section, provenance_section,
+    performance_section, digital_sections, learning_section, adaptive_section, provenance_section,
 )
 
 

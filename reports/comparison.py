@@ -61,6 +61,9 @@ def comparison_rows(case: Case) -> list[Comparison]:
         if n:
             rows += _identification_rows(case, name, n) + _design_rows(case, name, n)
     rows += _thesis_controller_rows(case)
+    for name in case.linked("export"):
+        if case.link(name).get("thesis_link") == 2:
+            rows += _digital_rows(case, name)
     for name in case.linked("simulate"):
         if case.link(name).get("thesis_link") == 2:
             rows += _learning_rows(case, name)
@@ -104,11 +107,20 @@ def _design_rows(case, name, n) -> list[Comparison]:
     p = controller.payload
     return [
         Comparison(f"{name}: robust performance peak, designed controller", RP_PEAK[2], f"{RP_PEAK[0]}",
-                   f"{p['mu_peak']:.5f} (order {p['order']}; full order {p['full_order']}: {p['mu_peak_full']:.5f})",
+                   f"{p['mu_peak']:.5f} (order {p['order']}; full order {p['full_order']}: {p['mu_peak_full']:.5f}"
+                   + _design_basis(p) + ")",
                    "0.1 % (a peak on a frequency grid)", _relative(p["mu_peak"], RP_PEAK[0], _GRID_PEAK)),
         Comparison(f"{name}: controller order after reduction", CONTROLLER_ORDER[1], str(CONTROLLER_ORDER[0]),
                    str(p["order"]), "exact", p["order"] == CONTROLLER_ORDER[0]),
     ]
+
+
+def _design_basis(p) -> str:
+    """What the design differs from the thesis's in: its sample time and its W2."""
+    parts = [] if p.get("dt") is None else [f"designed at {1000 * p['dt']:g} ms"]
+    if p.get("cover"):
+        parts.append(f"W2 the order-{p['cover']['order']} cover of the records' uncertainty set")
+    return "".join(f"; {part}" for part in parts)
 
 
 def _thesis_controller_rows(case) -> list[Comparison]:
@@ -136,6 +148,32 @@ def _thesis_controller_rows(case) -> list[Comparison]:
     return rows
 
 
+def _digital_rows(case, name) -> list[Comparison]:
+    """The export in the sampled-data loop with (4.5), beside the thesis controller exported at the
+    same rate (stage thesis/export): the thesis prints no digital figures, so the reference is its
+    controller's, recomputed; a margin matches when ours is at least the thesis controller's."""
+    ours, theirs = case.artifact(name, "export"), case.artifact("thesis", "export")
+    if ours is None or theirs is None or "truth" not in ours.payload["sampled"]:
+        return []
+    o, t = ours.payload["sampled"]["truth"], theirs.payload["sampled"]["truth"]
+    where = f"thesis controller (sec. 5.5) at {1000 * theirs.payload['dt']:g} ms, recomputed"
+    label = f"{name}: export at {1000 * ours.payload['dt']:g} ms on (4.5)"
+    rows = [Comparison(f"{label}: stable, largest |z|", where, f"{'yes' if t['stable'] else 'no'}, {t['max_pole']:.6f}",
+                       f"{'yes' if o['stable'] else 'NO'}, {o['max_pole']:.6f}", "stable (|z| < 1)",
+                       bool(o["stable"]))]
+    for key, what, unit in (("gain_margin", "gain margin", ""), ("phase_margin", "phase margin", " deg"),
+                            ("modulus_margin", "min |1 + L|", "")):
+        # no gain increase destabilizing the loop: gain margin inf; no gain crossover: phase margin None
+        mine, ref = (np.inf if v is None else float(v) for v in (o[key], t[key]))
+        rows.append(Comparison(f"{label}: {what}", where, _margin(ref, unit), _margin(mine, unit),
+                               "at least the thesis controller's", bool(mine >= ref)))
+    return rows
+
+
+def _margin(value: float, unit: str) -> str:
+    return "infinite" if np.isinf(value) else f"{value:.4g}{unit}"
+
+
 def _learning_rows(case, name) -> list[Comparison]:
     rows = []
     trials = {v: case.trials(name, v) for v in ("thesis", "unity", "high", "filter")}
@@ -152,11 +190,15 @@ def _learning_rows(case, name) -> list[Comparison]:
                                "last trial below 0.1 % of the first", rms[-1] <= 1e-3 * rms[0]))
     if "high" in t and "thesis" in t:
         high, limit = t["high"]["rms"][-1], t["high"]["limit_rms"]
+        # no limit: |W1 S_G| >= 1 somewhere, the fixed point (5.2) does not exist and the trials diverge
+        bound = "none: |W1 S_G| reaches 1, no fixed point" if limit is None else f"{limit:.4g}"
         rows.append(Comparison(f"{name}: robust ILC, W1 = 4/(0.1 s + 1)", "sec. 5.5",
                                "converges to a higher non-zero value",
-                               f"RMS {high:.4g} (limit {limit:.4g}; W1 = 1/(0.09 s + 1): {t['thesis']['rms'][-1]:.4g})",
+                               f"RMS {high:.4g} after {len(t['high']['rms'])} trials (limit {bound}; "
+                               f"W1 = 1/(0.09 s + 1): {t['thesis']['rms'][-1]:.4g})",
                                "within 5 % of its limit (5.2), above the first W1's",
-                               abs(high - limit) <= 0.05 * limit and high > t["thesis"]["rms"][-1]))
+                               limit is not None and abs(high - limit) <= 0.05 * limit
+                               and high > t["thesis"]["rms"][-1]))
     if "filter" in t:
         rms = t["filter"]["rms"]
         rows.append(Comparison(f"{name}: robust ILC with the 10 rad/s filter", "sec. 5.6, figs. 5.15, 5.16",

@@ -1,16 +1,16 @@
-"""Report sections of thesis sec. 5.3-5.5: the D-K design and the exported controller."""
+"""Report section of thesis sec. 5.3-5.5: the D-K design, and the uncertainty weight W2 a cover drew from the data."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from .document import Figure, Paragraph, Plot, Section, Table
-from .figures import bode_figure, iteration_figure, magnitude_figure
+from .figures import bode_figure, cover_figure, iteration_figure, magnitude_figure
 from .identification import thesis_response
 from .layout import Case
 from .thesis_numbers import CONTROLLER_ORDER, RP_LOWER_BOUND, RP_PEAK
 
-__all__ = ["design_section", "export_section"]
+__all__ = ["design_section"]
 
 
 def design_section(case: Case) -> list[Section]:
@@ -45,6 +45,8 @@ def _link_design(case: Case, name: str, reference) -> list:
         f"{arrays['omega'][gain.argmax()]:.4g} rad/s and is {gain[-1]:.4g} V/deg at {arrays['omega'][-1]:.3g} rad/s: "
         "without a control-effort weight nothing limits the gain where Gn is small; a rig with noisy sensors may "
         "want one (it raises the peak mu).")]
+    if p.get("cover"):
+        blocks += _cover_blocks(name, p["cover"], arrays)
     rows = tuple((str(h["index"]), f"{h['gamma']:.5f}", f"{h['mu_peak']:.5f}", ", ".join(map(str, h["d_orders"])),
                   str(h["controller_order"]), f"{h['seconds']:.2f}") for h in p["history"])
     blocks.append(Table(f"{name}: D-K iterations", ("iteration", "gamma", "mu peak", "D orders", "Q order", "seconds"),
@@ -70,25 +72,30 @@ def _link_design(case: Case, name: str, reference) -> list:
     return blocks
 
 
-def export_section(case: Case) -> list[Section]:
-    """The discrete controller for the real-time target, per link."""
-    rows = []
-    for name in case.linked("export"):
-        artifact = case.artifact(name, "export")
-        if artifact is None:
-            continue
-        p = artifact.payload
-        sos = np.asarray(p["sos"]["data"]).reshape(p["sos"]["shape"])
-        formats = case.link(name)["export"]["formats"].replace(",", ", ")
-        rows.append((name, f"{1000 * p['dt']:g} ms", "none" if p["prewarp"] is None else f"{p['prewarp']:g}",
-                     str(sos.shape[0]), f"{p['max_deviation_db']:.3f} dB up to {p['band']:.4g} rad/s",
-                     f"{p['sos_mismatch']:.1e}", formats))
-    if not rows:
-        return []
-    blocks = (Paragraph("The reduced controller is discretized by Tustin at the target's sample time and written in "
-                        "the configured formats (JSON, a MATLAB .mat file, C99 code with a fixed-size state and no "
-                        "allocation)."),
-              Table("Exported controllers", ("link", "sample time", "prewarp (rad/s)", "sections",
-                                             "deviation from continuous", "sections vs ss", "formats"),
-                    tuple(rows), key="export-table"))
-    return [Section("Controller export", blocks, key="export")]
+def _cover_blocks(name: str, cover: dict, arrays) -> list:
+    """W2 from the data: the cover, the uncertainty set's relative errors, the thesis's W2 and where it falls short."""
+    kinds = [p["kind"] for p in cover["plants"]]
+    counts = ", ".join(f"{kinds.count(k)} {k}" for k in dict.fromkeys(kinds))
+    digital = cover["dt"] is not None
+    where = (f"as ZOH models at {1000 * cover['dt']:g} ms on the unit circle (W2 compared through its Tustin image, as "
+             "the digital design uses it)") if digital else "in continuous time"
+    floor = f", kept at least {cover['minimum']}" if cover.get("minimum") else ""
+    thesis = cover["thesis_w2"]
+    short = ("covers the same data" if thesis["covers"] else
+             f"does not cover them: |G_i/Gn - 1| / |W2| reaches {thesis['peak']:.3g} at {thesis['frequency']:.4g} "
+             f"rad/s and exceeds 1 in " + ", ".join(f"{a:.4g}-{b:.4g}" for a, b in thesis["bands"]) + " rad/s")
+    text = (f"{name}: W2 is the order-{cover['order']} cover (robust.ucover) of the identification's uncertainty set, "
+            f"{len(kinds)} plants ({counts}) {where}{floor}; it lies on average {cover['overbound']:.3g} dB above their "
+            f"envelope (orders tried: " + ", ".join(f"{o} ({db:.3g} dB)" for o, db in cover["tried"]) + "). "
+            f"The thesis's W2 (5.10) {short}.")
+    curves = {f"W2, the order-{cover['order']} cover": arrays["cover_weight"],
+              "thesis's W2 (5.10)": arrays["cover_thesis_w2"]}
+    if "cover_minimum" in arrays:
+        curves["minimum kept"] = arrays["cover_minimum"]
+    axis = "unit-circle frequency" if digital else "frequency"
+    return [Paragraph(text),
+            Figure(f"{name}: relative errors |G_i/Gn - 1| of the uncertainty set, the cover W2 and the thesis's W2 (5.10) "
+                   f"against {axis} (the thesis's W2 fails to cover where the grey curves rise above it)",
+                   Plot(cover_figure, (arrays["cover_omega"], arrays["cover_relative"], curves),
+                        {"label": f"|G_i/Gn - 1|, {len(kinds)} plants", "ylabel": "relative error, |W2|"}),
+                   key=f"fig-cover-{name}")]

@@ -18,8 +18,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
-__all__ = ["bode_figure", "magnitude_figure", "time_figure", "iteration_figure", "path_figure", "bar_figure",
-           "fit_figure", "REFERENCE_PREFIX"]
+__all__ = ["bode_figure", "magnitude_figure", "cover_figure", "time_figure", "iteration_figure", "path_figure",
+           "bar_figure", "fit_figure", "REFERENCE_PREFIX"]
 
 _SIZE = (7.0, 3.8)
 # Curves whose label starts with this are references (the thesis's): dashed, drawn beneath.
@@ -88,6 +88,22 @@ def magnitude_figure(omega: np.ndarray, curves: Mapping[str, np.ndarray], *, yla
         ax.semilogx(w, curve, label=label, **_style(label))
     if bound is not None:
         ax.axhline(bound, color="k", linestyle=":", linewidth=0.9, label=f"bound {bound:g}")
+    return _finish(figure, ax, "frequency (rad/s)", ylabel, title)
+
+
+def cover_figure(omega: np.ndarray, relative: np.ndarray, curves: Mapping[str, np.ndarray], *, label: str,
+                 ylabel: str, title: str = "") -> Figure:
+    """A set of curves drawn alike under one legend entry (e.g. |G_i/Gn - 1| of an uncertainty set,
+    columns of ``relative``), and labelled curves over them (the weights), on log-log axes."""
+    figure = Figure(figsize=_SIZE, layout="constrained")
+    ax = figure.subplots()
+    relative = np.asarray(relative)
+    for k in range(relative.shape[1]):
+        ax.loglog(*_thin(omega, relative[:, k]), color="0.6", linewidth=0.6, zorder=1,
+                  label=label if k == 0 else "_nolegend_")
+    for name, value in curves.items():
+        w, curve = _curve(omega, value)
+        ax.loglog(w, curve, label=name, **_style(name))
     return _finish(figure, ax, "frequency (rad/s)", ylabel, title)
 
 

@@ -17,43 +17,115 @@ __all__ = ["identification_section", "reduction_section", "polynomial", "thesis_
 
 
 def identification_section(case: Case) -> list[Section]:
-    """The order table and the validation outputs (cf. Tables 4.1/4.2, figs. 4.4/4.5) per link."""
+    """Per link: route and why, the order tables (cf. Tables 4.1/4.2) condensed, diagnostics, the
+    validation outputs (cf. figs. 4.4/4.5). The plant artifact keeps the full table."""
     links = case.linked("identify")
     if not links:
         return []
     blocks = [Paragraph(
-        "Closed-loop ARX models T(z) of every order are fitted to each link's estimation record; each is turned "
-        "into a plant by the indirect method (4.1) with the controller the rig ran, and scored by set-point "
-        "following on the validation record (fit (4.3)). The order with the best validation fit is selected.")]
+        "Each link's records choose the route to the plant: when the command u stays off its rails the loop is "
+        "linear and the indirect method (4.1) recovers G from fits of the closed loop T(z); when u saturates, the "
+        "direct or projection routes, which stay consistent. Every order of the sweep is fitted by each kind of "
+        "fit (ARX; output-error and Box-Jenkins by prediction error; decimated), each fit is turned into a plant "
+        "and scored by set-point following on the validation record (fit (4.3)); the selection rule picks among "
+        "them. The tables show the best order of each kind of fit and the sweep of the kind selected; the plant "
+        "artifact holds every row with its information criteria and residual statistics.")]
     for name in links:
         plant = case.artifact(name, "plant")
-        if plant is None:
-            continue
-        p, link = plant.payload, case.link(name)
-        thesis = _thesis_link(case, name)
-        rows = tuple((str(r["order"]), _pct(r["estimation_fit"]), _pct(r["validation_fit"]), str(r["plant_order"]),
-                      "yes" if r["stable"] else "no") for r in p["table"])
-        records = f"records {Path(link['estimation']).name} (estimation) and {Path(link['validation']).name} (validation)"
-        cf = f"; cf. thesis {BEST_FIT[thesis][2]}" if thesis else ""
-        blocks.append(Table(f"{name}: closed-loop identification on {records}{cf}",
-                            ("order", "estimation fit %", "validation fit %", "plant states", "stable"), rows,
-                            key=f"orders-{name}"))
-        sel = p["selection"]
-        text = (f"{name}: controller during the experiments {_controller_text(p.get('controller'))}; selected "
-                f"order {sel['order']}, validation fit {sel['validation_fit']:.4f} %.")
-        if thesis:
-            fit, order, _ = BEST_FIT[thesis]
-            text += f" The thesis: order {order}, {fit} % on its rig's square-wave record."
-        blocks.append(Paragraph(text))
-        v = p["validation"]
-        t = np.arange(len(v["y"])) * v["dt"]
-        cf = f" (cf. thesis fig. 4.{3 + thesis})" if thesis else ""
-        blocks.append(Figure(
-            f"{name}: measured and model output on the validation record {Path(link['validation']).name}, and "
-            f"their difference{cf}",
-            Plot(fit_figure, (t, np.asarray(v["r"]), np.asarray(v["y"]), np.asarray(v["yhat"])),
-                 {"ylabel": "position (deg)"}), key=f"fig-outputs-{name}"))
+        if plant is not None:
+            blocks += _link_identification(case, name, plant)
     return [Section("System identification", tuple(blocks), key="identification")]
+
+
+def _link_identification(case: Case, name: str, plant) -> list:
+    p, link = plant.payload, case.link(name)
+    thesis = _thesis_link(case, name)
+    sel = p["selection"]
+    chosen = (sel["order"], sel["route"], sel["fit"])
+    records = f"{Path(link['estimation']).name} (estimation) and {Path(link['validation']).name} (validation)"
+    blocks = [Paragraph(f"{name}: records {records}; controller during the experiments "
+                        f"{_controller_text(p.get('controller'))}. Route {p['route']}: {p['route_reason']}. "
+                        f"{_saturation_text(p)}")]
+    kinds = _best_per_kind(p["table"])
+    blocks.append(Table(f"{name}: the best order of each kind of fit (validation fit)",
+                        ("route", "fit", "order", "estimation fit %", "validation fit %", "AIC", "plant states",
+                         "stable"),
+                        tuple((r["route"], r["fit"] + (" (selected)" if (r["route"], r["fit"]) == chosen[1:] else ""),
+                               str(r["order"]), _pct(r["estimation_fit"]), _pct(r["validation_fit"]), _number(r["aic"]),
+                               str(r["plant_order"]), "yes" if r["stable"] else "no") for r in kinds),
+                        key=f"fits-{name}"))
+    sweep = [r for r in p["table"] if (r["route"], r["fit"]) == chosen[1:]]
+    cf = f"; cf. thesis {BEST_FIT[thesis][2]}" if thesis else ""
+    blocks.append(Table(f"{name}: order sweep of the selected fit, {sel['route']} {sel['fit']}{cf}",
+                        ("order", "estimation fit %", "validation fit %", "AIC", "MDL", "residual whiteness",
+                         "cross-correlation", "plant states", "stable"),
+                        tuple((str(r["order"]) + (" <" if r["order"] == chosen[0] else ""), _pct(r["estimation_fit"]),
+                               _pct(r["validation_fit"]), _number(r["aic"]), _number(r["mdl"]),
+                               _number(r["whiteness"], ".3g"), _number(r["cross_correlation"], ".3g"),
+                               str(r["plant_order"]), "yes" if r["stable"] else "no") for r in sweep),
+                        key=f"orders-{name}"))
+    text = (f"{name}: selected order {sel['order']} ({sel['route']} {sel['fit']}), validation fit "
+            f"{sel['validation_fit']:.4f} %, by the rule '{sel['rule']}': {sel['reason']}.")
+    if thesis:
+        fit, order, _ = BEST_FIT[thesis]
+        text += f" The thesis: order {order}, {fit} % on its rig's square-wave record."
+    blocks.append(Paragraph(text + " " + _diagnostics_text(p)))
+    v = p["validation"]
+    t = np.arange(len(v["y"])) * v["dt"]
+    cf = f" (cf. thesis fig. 4.{3 + thesis})" if thesis else ""
+    blocks.append(Figure(
+        f"{name}: measured and model output on the validation record {Path(link['validation']).name}, and "
+        f"their difference{cf}",
+        Plot(fit_figure, (t, np.asarray(v["r"]), np.asarray(v["y"]), np.asarray(v["yhat"])),
+             {"ylabel": "position (deg)"}), key=f"fig-outputs-{name}"))
+    return blocks
+
+
+def _best_per_kind(table) -> list[dict]:
+    """The row of best validation fit of each (route, fit), in the order the kinds were fitted."""
+    best: dict[tuple, dict] = {}
+    for row in table:
+        kind = (row["route"], row["fit"])
+        score = -np.inf if row["validation_fit"] is None else row["validation_fit"]
+        held = best.get(kind)
+        if held is None or score > (-np.inf if held["validation_fit"] is None else held["validation_fit"]):
+            best[kind] = row
+    return list(best.values())
+
+
+def _saturation_text(p) -> str:
+    sat = p.get("saturation") or {}
+    parts = []
+    for record in ("estimation", "validation"):
+        s = sat.get(record)
+        if s:
+            parts.append(f"{record} record {100 * s['fraction']:.3g} % of the samples at a rail" if s["saturated"]
+                         else f"{record} record: u holds no rail")
+    return ("Command saturation: " + "; ".join(parts) + ".") if parts else ""
+
+
+def _diagnostics_text(p) -> str:
+    """Friction, residual tests, experiment advice, notes and warnings of the identification, in words."""
+    parts = []
+    if p.get("friction"):
+        parts.append(f"Coulomb friction at the plant input estimated at {p['friction']['level']:.4g} V.")
+    r = p.get("residuals")
+    if r:
+        parts.append(f"Residuals of the selected fit: auto-correlation {'white' if r['white'] else 'NOT white'} "
+                     f"(statistic {r['auto_statistic']:.4g}, 99 % limit {r['auto_threshold']:.4g}), cross-correlation "
+                     f"with {r['input']} {'independent' if r['independent'] else 'CORRELATED'} (statistic "
+                     f"{r['cross_statistic']:.4g}, limit {r['cross_threshold']:.4g}).")
+    a = p.get("advice")
+    if a:
+        verdict = "the records are long enough" if a["sufficient"] else (
+            f"the records hold their levels {a['current_hold']:.3g} s: too short for that accuracy")
+        parts.append(f"Experiment advice: slowest pole {a['slowest_pole']:.4g} rad/s (time constant "
+                     f"{a['time_constant']:.4g} s); for a DC gain within {100 * a['dc_accuracy']:g} % hold each "
+                     f"set-point level {a['hold']:.4g} s (a square wave of {a['frequency']:.4g} Hz over "
+                     f"{a['record_length']:.4g} s); {verdict}.")
+    parts += [f"Note: {n}." for n in p.get("notes", [])]
+    parts += [f"Warning: {w}." for w in p.get("warnings", [])]
+    return " ".join(parts)
 
 
 def reduction_section(case: Case) -> list[Section]:
@@ -132,6 +204,10 @@ def polynomial(coefficients) -> str:
 
 def _pct(value) -> str:
     return "unstable" if value is None else f"{value:.4f}"
+
+
+def _number(value, spec: str = ".6g") -> str:
+    return "-" if value is None else format(value, spec)
 
 
 def _real(value) -> float:

@@ -38,6 +38,9 @@ def trial_caption(case: Case, link: str, variant: str) -> str:
         return f"{w1(first)} with the filter {sim['filter']} in series with C"
     if variant == "truth":
         return f"{w1(first)} on the true plant {Path(config['truth']).name} instead of (1 + Delta W2) Gn"
+    if variant == "rig" or variant.startswith("rig-"):
+        at = "" if variant == "rig" else f", y_d amplitude {variant[4:]} deg"
+        return f"{w1(first)} with the rig's effects{at}"
     return w1(sim["w1"].get(variant, ""))
 
 
@@ -61,11 +64,15 @@ def _link_learning(case: Case, link: str, runs) -> Section:
     sim = case.link(link)["simulate"]
     first = next(iter(runs.values())).payload
     captions = {v: trial_caption(case, link, v) for v in runs}
+    digital = bool(first.get("export"))
+    what = ("the exported controller in the digital loop (the continuous plant between a ZOH DAC and the sampler)"
+            if digital else "the designed controller")
     blocks = [Paragraph(
-        f"{link}: trials of the scheme of fig. 5.2, V_(k+1) = W1 (V_k + U_k), V_1 = 0, on the true plant "
-        f"(1 + Delta W2) Gn with Delta = {first['delta']:g} (or the true plant where named), "
-        f"{reference_text(sim)}, simulated exactly at the {1000 * first['trials']['dt']:g} ms samples. "
-        "The limit (5.2) is computed independently of the trials.")]
+        f"{link}: trials of the scheme of fig. 5.2, V_(k+1) = W1 (V_k + U_k), V_1 = 0, with {what}, on the true "
+        f"plant (1 + Delta W2) Gn with Delta = {first['delta']:g} (or the true plant where named), "
+        f"{reference_text(sim)} (rig-effect runs at the amplitude they name), simulated exactly at the "
+        f"{1000 * first['trials']['dt']:g} ms samples. The limit (5.2){' of the digital loop' if digital else ''} is "
+        "computed independently of the trials.")]
     rows = []
     for v, artifact in runs.items():
         t = artifact.payload["trials"]

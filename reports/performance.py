@@ -55,17 +55,19 @@ def performance_section(case: Case) -> list[Section]:
     blocks.append(Table(caption, ("controller", "filter", "peak", "at rad/s", "mu(M1) peak", "|difference|",
                                   "bands > 1 (rad/s)"), tuple(rows), key="rp-peaks"))
     for what, fig in (("analysis", "5.18"), ("analysis-filter", "5.19")):
-        curves, omega = {}, None
+        curves = {}
         for group, label, _ in controllers:
             artifact = case.artifact(group, what)
             if artifact is not None:
                 name = "thesis controller" if group == "thesis" else f"{group}, this run"
-                curves[f"{name}: |W1 S| + |W2 T|"] = artifact.arrays["direct"]
-                omega = artifact.arrays["omega"]
+                dt = artifact.payload.get("dt")
+                if dt:   # a digital design, analysed on the unit circle (its own grid, up to pi/dt)
+                    name += f" ({1000 * dt:g} ms, unit circle)"
+                curves[f"{name}: |W1 S| + |W2 T|"] = (artifact.arrays["omega"], artifact.arrays["direct"])
         if curves:
             caption = "Robust performance against frequency" + (" with the filter in the loop" if "filter" in what else "")
             if case.thesis:
                 caption += f" (cf. thesis fig. {fig})"
-            blocks.append(Figure(caption, Plot(magnitude_figure, (omega, curves), {"ylabel": "|W1 S| + |W2 T|",
+            blocks.append(Figure(caption, Plot(magnitude_figure, (None, curves), {"ylabel": "|W1 S| + |W2 T|",
                                                                                    "bound": 1.0}), key=f"fig-rp-{what}"))
     return [Section("Robust performance", tuple(blocks), key="robust-performance")]

@@ -80,7 +80,7 @@ def test_the_report_names_the_links_records_and_reference_and_has_no_thesis_text
     text = _text((out / "report.html").read_text(encoding="utf-8"))
     for link in LINKS:
         assert f"{link}-estimation.csv" in text and f"{link}-validation.csv" in text
-        assert f"{link}: closed-loop identification" in text
+        assert f"{link}: order sweep of the selected fit" in text
     assert "y_d = 20 sin(0.5 t) deg over 6 s" in text
     assert "elbow-truth.json" in text
     found = [m for m in THESIS_MARKERS if m in text]
@@ -88,8 +88,8 @@ def test_the_report_names_the_links_records_and_reference_and_has_no_thesis_text
     assert "Thesis vs this run" not in text
     index = read_artifact(out / "report.json").payload
     anchors = [s["anchor"] for s in index["sections"]]
-    assert anchors == ["summary", "identification", "reduction", "design", "robust-performance", "export",
-                       "learning-elbow", "provenance"]
+    assert anchors == ["summary", "identification", "reduction", "design", "robust-performance",
+                       *(f"digital-{link}" for link in LINKS), "learning-elbow", "provenance"]
     figures = {f for s in index["sections"] for f in s["figures"]}
     assert {f"fig-outputs-{link}" for link in LINKS} <= figures and "fig-rms-elbow" in figures
     assert not any("base" in f or "shoulder" in f for f in figures if "rms" in f)   # only elbow simulated
