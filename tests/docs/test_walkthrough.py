@@ -7,6 +7,11 @@ of its lines must appear in what the commands printed (so a figure a page states
 commands produce). Installing (``python -m pip install ...``) is what set up this interpreter,
 and ``python -m pytest`` is this test: both are left out. The placeholders ``EST.csv`` and
 ``VAL.csv`` are records the test writes first (a virtual rig of `ilc init --example`).
+
+The README's `ilc run` (the whole thesis case, the suite's longest piece) is run once per
+session, in the background from the moment the shared directory is made, while the pages that
+do not read its case directory run beside it; the README's test and the pages that read
+``out/thesis`` (``docs/report.md``) wait for it and check its output as if it had run in line.
 """
 
 import os
@@ -14,13 +19,20 @@ import re
 import shutil
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-PAGES = ("README.md", "docs/identification.md", "docs/design.md", "docs/export.md", "docs/simulation.md",
-         "docs/configuration.md", "docs/report.md")
+# The README walks first for a reader; here it runs in the background (it is the whole thesis
+# case), so the pages that do not need its out/thesis come first and run beside it.
+BACKGROUND = "README.md"
+PAGES = ("docs/identification.md", "docs/design.md", "docs/export.md", "docs/simulation.md",
+         "docs/configuration.md", "README.md", "docs/report.md")
+# Pages that read the README run's case directory out/thesis.
+AFTER_BACKGROUND = ("docs/report.md",)
+_BACKGROUND_TIMEOUT = 1800   # s; the thesis case takes a few minutes on a loaded 2-core machine
 _FENCE = re.compile(r"^```(\w*)\n(.*?)^```", re.S | re.M)
 
 
@@ -42,6 +54,26 @@ def _normalize(text: str) -> str:
     return " ".join(text.split())
 
 
+class _Walk(threading.Thread):
+    """One page walked in a thread (its commands are subprocesses); the error, if any, kept for the test."""
+
+    def __init__(self, page: str, cwd: Path):
+        super().__init__(name=f"walk {page}", daemon=True)
+        self.page, self.cwd, self.error = page, cwd, None
+
+    def run(self):
+        try:
+            walk(self.page, self.cwd)
+        except BaseException as exc:   # re-raised in the test's thread by result()
+            self.error = exc
+
+    def result(self):
+        self.join(_BACKGROUND_TIMEOUT)
+        assert not self.is_alive(), f"{self.page}: still running after {_BACKGROUND_TIMEOUT} s"
+        if self.error is not None:
+            raise self.error
+
+
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory):
     work = tmp_path_factory.mktemp("walkthrough")
@@ -51,7 +83,10 @@ def workdir(tmp_path_factory):
     for placeholder, record in (("EST", "link1-estimation"), ("VAL", "link1-validation")):
         for suffix in (".csv", ".json"):
             shutil.copy(work / "rig" / "records" / f"{record}{suffix}", work / f"{placeholder}{suffix}")
-    return work
+    background = _Walk(BACKGROUND, work)
+    background.start()
+    yield work, background
+    background.join(_BACKGROUND_TIMEOUT)
 
 
 def _env():
@@ -71,8 +106,8 @@ def _run(language, text, cwd):
     return result.stdout + result.stderr
 
 
-@pytest.mark.parametrize("page", PAGES)
-def test_page_runs_and_prints_what_it_states(page, workdir):
+def walk(page: str, cwd: Path) -> None:
+    """Run a page's blocks in order; each ``text`` block's lines must be in the output before it."""
     output = ""
     for language, text in blocks(ROOT / page):
         if language == "text":
@@ -80,9 +115,20 @@ def test_page_runs_and_prints_what_it_states(page, workdir):
             missing = [line for line in text.splitlines() if line.strip() and _normalize(line) not in said]
             assert not missing, f"{page}: promised output not printed: {missing}\n--- printed\n{output[-3000:]}"
         elif language in ("", "sh", "python"):
-            output = _run(language, text, workdir)
+            output = _run(language, text, cwd)
             if os.environ.get("ILC_DOCS_DUMP"):
                 print(f"===== {page}\n{text}\n----- output\n{output}")
+
+
+@pytest.mark.parametrize("page", PAGES)
+def test_page_runs_and_prints_what_it_states(page, workdir):
+    work, background = workdir
+    if page == BACKGROUND:
+        background.result()
+        return
+    if page in AFTER_BACKGROUND:
+        background.result()
+    walk(page, work)
 
 
 def test_pages_do_not_overwrite_each_others_outputs():

@@ -105,7 +105,11 @@ def test_per_link_settings_and_records_reach_the_stages(rig):
     assert plant.payload["controller"]["kp"] == 2.5
     assert sorted(p.name for p in (out / "base/export").glob("export.*")) == ["export.c", "export.h", "export.json", "export.npz"]
     trials = {p.name for p in (out / "elbow/simulate").glob("trials-*.json")}
-    assert trials == {"trials-design.json", "trials-truth.json"}
+    assert trials == {"trials-design.json", "trials-truth.json", "trials-rig.json"}
+    # the export is what is simulated; the rig run adds the default rig effects of [simulate]
+    rig_run = read_artifact(out / "elbow/simulate/trials-rig.json").payload
+    assert rig_run["export"] and rig_run["trials"]["rig"]["quantization"] == 0.01
+    assert rig_run["trials"]["rig"]["noise"] == 0.02 and rig_run["trials"]["rig"]["saturation"] == 10.0
 
 
 def test_disabling_a_stage_and_rerunning_into_the_same_directory_removes_its_section(rig, tmp_path):
@@ -120,4 +124,4 @@ def test_disabling_a_stage_and_rerunning_into_the_same_directory_removes_its_sec
     text = _text((copy / "report.html").read_text(encoding="utf-8"))
     anchors = [s["anchor"] for s in read_artifact(copy / "report.json").payload["sections"]]
     assert "learning-elbow" not in anchors and "Robust ILC simulation" not in text and "y_d =" not in text
-    assert "elbow: closed-loop identification" in text
+    assert "elbow: order sweep of the selected fit" in text
