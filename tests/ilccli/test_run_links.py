@@ -80,7 +80,7 @@ def test_the_report_names_the_links_records_and_reference_and_has_no_thesis_text
     text = _text((out / "report.html").read_text(encoding="utf-8"))
     for link in LINKS:
         assert f"{link}-estimation.csv" in text and f"{link}-validation.csv" in text
-        assert f"{link}: closed-loop identification" in text
+        assert f"{link}: order sweep of the selected fit" in text
     assert "y_d = 20 sin(0.5 t) deg over 6 s" in text
     assert "elbow-truth.json" in text
     found = [m for m in THESIS_MARKERS if m in text]
@@ -88,8 +88,8 @@ def test_the_report_names_the_links_records_and_reference_and_has_no_thesis_text
     assert "Thesis vs this run" not in text
     index = read_artifact(out / "report.json").payload
     anchors = [s["anchor"] for s in index["sections"]]
-    assert anchors == ["summary", "identification", "reduction", "design", "robust-performance", "export",
-                       "learning-elbow", "provenance"]
+    assert anchors == ["summary", "identification", "reduction", "design", "robust-performance",
+                       *(f"digital-{link}" for link in LINKS), "learning-elbow", "provenance"]
     figures = {f for s in index["sections"] for f in s["figures"]}
     assert {f"fig-outputs-{link}" for link in LINKS} <= figures and "fig-rms-elbow" in figures
     assert not any("base" in f or "shoulder" in f for f in figures if "rms" in f)   # only elbow simulated
@@ -105,7 +105,11 @@ def test_per_link_settings_and_records_reach_the_stages(rig):
     assert plant.payload["controller"]["kp"] == 2.5
     assert sorted(p.name for p in (out / "base/export").glob("export.*")) == ["export.c", "export.h", "export.json", "export.npz"]
     trials = {p.name for p in (out / "elbow/simulate").glob("trials-*.json")}
-    assert trials == {"trials-design.json", "trials-truth.json"}
+    assert trials == {"trials-design.json", "trials-truth.json", "trials-rig.json"}
+    # the export is what is simulated; the rig run adds the default rig effects of [simulate]
+    rig_run = read_artifact(out / "elbow/simulate/trials-rig.json").payload
+    assert rig_run["export"] and rig_run["trials"]["rig"]["quantization"] == 0.01
+    assert rig_run["trials"]["rig"]["noise"] == 0.02 and rig_run["trials"]["rig"]["saturation"] == 10.0
 
 
 def test_disabling_a_stage_and_rerunning_into_the_same_directory_removes_its_section(rig, tmp_path):
@@ -120,4 +124,4 @@ def test_disabling_a_stage_and_rerunning_into_the_same_directory_removes_its_sec
     text = _text((copy / "report.html").read_text(encoding="utf-8"))
     anchors = [s["anchor"] for s in read_artifact(copy / "report.json").payload["sections"]]
     assert "learning-elbow" not in anchors and "Robust ILC simulation" not in text and "y_d =" not in text
-    assert "elbow: closed-loop identification" in text
+    assert "elbow: order sweep of the selected fit" in text
