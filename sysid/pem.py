@@ -254,19 +254,33 @@ def _reflect(poly: np.ndarray) -> np.ndarray:
 
 def _steiglitz_mcbride(y, u, nb, nf, nk):
     """B, F from ARX fits on data prefiltered by 1/F of the previous pass (Steiglitz & McBride 1965)."""
+    b, f = _steiglitz_mcbride_experiments([(y, u[:, None])], nb, nf, nk)
+    return b[0], f
+
+
+def _steiglitz_mcbride_experiments(experiments, nb, nf, nk):
+    """Steiglitz-McBride for one output and m inputs over several experiments (each from rest):
+    B (m, nb) and the common F; the rows of every experiment enter one least-squares problem."""
+    m = experiments[0][1].shape[1]
     f = np.ones(1 + nf)
     f[1:] = 0.0
-    b = np.zeros(nb)
+    b = np.zeros((m, nb))
     t0 = max(nf, nb + nk - 1)
     for _ in range(_SM_ITERATIONS + 1):
-        yf, uf = scipy.signal.lfilter([1.0], f, y), scipy.signal.lfilter([1.0], f, u)
-        phi = np.hstack([-_delayed(yf, range(1, nf + 1)), _delayed(uf, range(nk, nk + nb))])[t0:]
+        rows, targets = [], []
+        for y, u in experiments:
+            yf = scipy.signal.lfilter([1.0], f, y)
+            columns = [-_delayed(yf, range(1, nf + 1))]
+            columns += [_delayed(scipy.signal.lfilter([1.0], f, u[:, j]), range(nk, nk + nb)) for j in range(m)]
+            rows.append(np.hstack(columns)[t0:])
+            targets.append(yf[t0:])
+        phi, target = (rows[0], targets[0]) if len(rows) == 1 else (np.vstack(rows), np.concatenate(targets))
         scale = np.linalg.norm(phi, axis=0)
         scale[scale == 0] = 1.0
-        theta = scipy.linalg.lstsq(phi / scale, yf[t0:], lapack_driver="gelsy")[0] / scale
+        theta = scipy.linalg.lstsq(phi / scale, target, lapack_driver="gelsy")[0] / scale
         if not np.all(np.isfinite(theta)):
             break
-        f, b = _reflect(np.r_[1.0, theta[:nf]]), theta[nf:]
+        f, b = _reflect(np.r_[1.0, theta[:nf]]), theta[nf:].reshape(m, nb)
     return b, f
 
 
@@ -326,28 +340,66 @@ def _refine(y, u, nb, nf, nk, b, f, c, d, dt, max_iterations, structure, input_m
     mapped = input_map is not None
     theta = np.concatenate([b, f[1:], c[1:], d[1:]] + ([np.array([p])] if mapped else []))
 
+    def unpack(theta):
+        return _unpack(theta[:-1] if mapped else theta, nb, nf, nc)
+
     def evaluate(theta):
         x, dx = input_map(float(theta[-1])) if mapped else (u, None)
-        parts = _unpack(theta[:-1] if mapped else theta, nb, nf, nc)
-        return parts, x, dx, _residual(y, x, nk, *parts)
+        parts = unpack(theta)
+        eps, yhat, w = _residual(y, x, nk, *parts)
+        return (parts, x, dx, eps, yhat, w), eps
 
-    parts, x, dx, (eps, yhat, w) = evaluate(theta)
+    def jacobian(state):
+        parts, x, dx, eps, yhat, w = state
+        return _full_jacobian(x, dx, nk, parts, eps, yhat, w)
+
+    def project(trial):
+        if mapped:
+            trial[-1] = max(trial[-1], 0.0)
+        return trial
+
+    def admissible(trial):
+        parts = unpack(trial)
+        return _stable(parts[1]) and _stable(parts[2])
+
+    theta, state, cost, iterations, converged = _levenberg_marquardt(theta, evaluate, jacobian, project,
+                                                                     admissible, max_iterations)
+    (b, f, c, d), x, dx, eps, yhat, w = state
+    n = y.size
+    J = jacobian(state)
+    variance = cost / max(n - theta.size, 1)
+    covariance = variance * np.linalg.pinv(J.T @ J)
+    if mapped:
+        covariance = covariance[:-1, :-1]
+    model = PolynomialModel(structure=structure, nk=int(nk), dt=float(dt), b=b.copy(), f=f, c=c, d=d,
+                            loss=cost / n, noise_variance=variance, covariance=covariance, rows=int(n),
+                            iterations=iterations, converged=converged)
+    return model, (float(theta[-1]) if mapped else 0.0)
+
+
+def _levenberg_marquardt(theta, evaluate, jacobian, project, admissible, max_iterations):
+    """Minimize eps(theta)^T eps(theta) by Levenberg-Marquardt on column-scaled Jacobians.
+
+    ``evaluate(theta) -> (state, eps)``, ``jacobian(state) -> d eps / d theta``,
+    ``project(trial)`` maps a step onto the parameter set (in place), ``admissible(trial)``
+    refuses a step before it is evaluated (an unstable predictor). Returns (theta, state, cost,
+    iterations, converged): converged when a step lowers the cost by less than _COST_RTOL or
+    no descent step is left.
+    """
+    state, eps = evaluate(theta)
     cost = float(eps @ eps)
     lam, iterations, converged = 1e-4, 0, False
     for iterations in range(1, max_iterations + 1):
-        J = _full_jacobian(x, dx, nk, parts, eps, yhat, w)
+        J = jacobian(state)
         scale = np.linalg.norm(J, axis=0)
         scale[scale == 0] = 1.0
         Js = J / scale
         gram, grad = Js.T @ Js, Js.T @ eps
         accepted = False
         while lam < 1e12:
-            trial = theta - np.linalg.solve(gram + lam * np.eye(theta.size), grad) / scale
-            if mapped:
-                trial[-1] = max(trial[-1], 0.0)
-            t_parts = _unpack(trial[:-1] if mapped else trial, nb, nf, nc)
-            if _stable(t_parts[1]) and _stable(t_parts[2]):
-                t_parts, t_x, t_dx, (t_eps, t_yhat, t_w) = evaluate(trial)
+            trial = project(theta - np.linalg.solve(gram + lam * np.eye(theta.size), grad) / scale)
+            if admissible(trial):
+                t_state, t_eps = evaluate(trial)
                 t_cost = float(t_eps @ t_eps)
                 if np.isfinite(t_cost) and t_cost <= cost:
                     accepted = True
@@ -357,22 +409,12 @@ def _refine(y, u, nb, nf, nk, b, f, c, d, dt, max_iterations, structure, input_m
             converged = True  # no descent direction left: a (local) minimum
             break
         decrease = (cost - t_cost) / max(cost, 1e-300)
-        theta, parts, x, dx, eps, yhat, w, cost = trial, t_parts, t_x, t_dx, t_eps, t_yhat, t_w, t_cost
+        theta, state, eps, cost = trial, t_state, t_eps, t_cost
         lam = max(lam / 10.0, 1e-12)
         if decrease < _COST_RTOL:
             converged = True
             break
-    b, f, c, d = parts
-    n = y.size
-    J = _full_jacobian(x, dx, nk, parts, eps, yhat, w)
-    variance = cost / max(n - theta.size, 1)
-    covariance = variance * np.linalg.pinv(J.T @ J)
-    if mapped:
-        covariance = covariance[:-1, :-1]
-    model = PolynomialModel(structure=structure, nk=int(nk), dt=float(dt), b=b.copy(), f=f, c=c, d=d,
-                            loss=cost / n, noise_variance=variance, covariance=covariance, rows=int(n),
-                            iterations=iterations, converged=converged)
-    return model, (float(theta[-1]) if mapped else 0.0)
+    return theta, state, cost, iterations, converged
 
 
 def _full_jacobian(x, dx, nk, parts, eps, yhat, w):
