@@ -20,6 +20,7 @@ from .identify import ROUTES, Identification, OrderRow, identify, record_control
 from .mimo_record import MimoRecord, read_mimo_record, write_mimo_record
 from .nonlinear_rig import NonlinearPlant, NonlinearRig
 from .arx import MimoArxModel, MimoArxSweep, arx_mimo, arx_mimo_sweep
+from .mimo_pem import MimoOEModel, MisoModel, oe_mimo, oe_miso
 from .mimo import (
     Coupling, MimoIdentification, MimoIndirectResult, MimoOrderRow, MimoSetpointFollowing, controller_system, coupling,
     identify_mimo, indirect_mimo, record_controllers, setpoint_following_mimo,
@@ -102,6 +103,10 @@ __all__ += [
     "MimoArxSweep",
     "arx_mimo",
     "arx_mimo_sweep",
+    "MisoModel",
+    "MimoOEModel",
+    "oe_miso",
+    "oe_mimo",
     "MimoIndirectResult",
     "indirect_mimo",
     "MimoSetpointFollowing",
