@@ -25,6 +25,7 @@ from .adaptive import (
 from .records import merge_arrays, read_adaptive, read_trials, split_arrays
 from .linearize import CIRCLE_CENTER, circle_midpoint, equilibrium_command, linearize
 from .arm_rig import ARM_PD, arm_plant, arm_rig
+from .arm_ilc import ArmILCResult, ArmStudy, arm_loop, arm_study, random_arm, robust_ilc_arm
 
 __all__ = [
     "HOLDS",
@@ -97,3 +98,5 @@ __all__ = [
 
 # The arm as a virtual rig and its linearization (issue 14)
 __all__ += ["CIRCLE_CENTER", "circle_midpoint", "equilibrium_command", "linearize", "ARM_PD", "arm_plant", "arm_rig"]
+# Robust ILC on the nonlinear arm (issue 14)
+__all__ += ["ArmILCResult", "arm_loop", "robust_ilc_arm", "random_arm", "ArmStudy", "arm_study"]

@@ -31,7 +31,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["arm_acceleration", "arm_step", "arm_response", "adaptive_trial"]
+__all__ = ["arm_acceleration", "arm_step", "arm_response", "adaptive_trial", "arm_loop_trial"]
 
 _R2D = 180.0 / math.pi
 
@@ -173,3 +173,60 @@ def adaptive_trial(qd, wd, theta, noise, kp, kd, gamma, dt, filtered, a1, a2, sa
         torques[i, 0], torques[i, 1] = u1, u2
         if i < n - 1:
             q1, q2, w1, w2 = arm_step(q1, q2, w1, w2, u1, u2, p, h, substeps)
+
+
+@_jit
+def arm_loop_trial(x0, r, v, q0, A, B, C, D, p, h, substeps, quantum, limit, joints, volts, corrections):
+    """One trial of the nonlinear arm under a discrete linear controller at its sample rate.
+
+    Every period the encoder angles y (deg, quantized to ``quantum`` when > 0, offset by
+    ``q0``) and the inputs ``(r_i, y, v_i)`` (6 values) enter the controller
+    x_c <- A x_c + B in, out = C x_c + D in (``out = (V1, V2, U1, U2)``, from rest); the
+    volts, clipped to +- ``limit``, are held for the period over ``substeps`` RK4 steps of h.
+
+    Parameters
+    ----------
+    x0 : ndarray (4,)
+        Initial arm state (rad, rad/s).
+    r, v : ndarray (N, 2)
+        Reference (deg, relative to q0) and the learned input of the trial.
+    q0 : ndarray (2,)
+        Offset of the controller's coordinates (deg).
+    A, B, C, D : ndarray
+        The controller, (n, n), (n, 6), (4, n), (4, 6).
+    joints, volts, corrections : ndarray (N, 2)
+        Out: true joint angles (deg, relative to q0) at the samples, the held volts, U.
+    """
+    n = r.shape[0]
+    nx = A.shape[0]
+    xc = np.zeros(nx)
+    nxt = np.empty(nx)
+    inp = np.empty(6)
+    q1, q2, w1, w2 = x0[0], x0[1], x0[2], x0[3]
+    r2d = 180.0 / math.pi
+    for i in range(n):
+        t1, t2 = q1 * r2d - q0[0], q2 * r2d - q0[1]
+        joints[i, 0], joints[i, 1] = t1, t2
+        m1, m2 = q1 * r2d, q2 * r2d
+        if quantum > 0.0:
+            m1, m2 = quantum * np.round(m1 / quantum), quantum * np.round(m2 / quantum)
+        inp[0], inp[1], inp[2], inp[3], inp[4], inp[5] = r[i, 0], r[i, 1], m1 - q0[0], m2 - q0[1], v[i, 0], v[i, 1]
+        for k in range(4):
+            acc = 0.0
+            for j in range(nx):
+                acc += C[k, j] * xc[j]
+            for j in range(6):
+                acc += D[k, j] * inp[j]
+            if k < 2:
+                volts[i, k] = _clip(acc, limit)
+            else:
+                corrections[i, k - 2] = acc
+        for a in range(nx):
+            acc = 0.0
+            for j in range(nx):
+                acc += A[a, j] * xc[j]
+            for j in range(6):
+                acc += B[a, j] * inp[j]
+            nxt[a] = acc
+        xc[:] = nxt
+        q1, q2, w1, w2 = arm_step(q1, q2, w1, w2, volts[i, 0], volts[i, 1], p, h, substeps)

@@ -121,6 +121,13 @@ class MisoModel:
             b[j, : column.size] = column
         return _mfd_statespace(self.denominator[:, None, None], b.T[:, None, :], self.nk, self.dt)
 
+    def element(self, j: int) -> control.TransferFunction:
+        """q^-nk B_j / (F (1 - q^-1)^K_j) as a discrete TransferFunction (minimal by construction)."""
+        num = np.concatenate([np.zeros(self.nk), self.b[j]])
+        den = np.convolve(self.f, _difference(self.integrators[j]))
+        size = max(num.size, den.size)
+        return control.tf(np.pad(num, (0, size - num.size)), np.pad(den, (0, size - den.size)), self.dt)
+
     def to_dict(self) -> dict[str, Any]:
         return {"nk": self.nk, "dt": self.dt, "b": self.b.tolist(), "f": self.f.tolist(),
                 "integrators": list(self.integrators), "loss": self.loss, "noise_variance": self.noise_variance,
@@ -159,6 +166,10 @@ class MimoOEModel:
     @property
     def converged(self) -> bool:
         return all(row.converged for row in self.rows)
+
+    def element(self, i: int, j: int) -> control.TransferFunction:
+        """G_ij(z) as a discrete SISO TransferFunction (a sub-block of :attr:`model` is not minimal)."""
+        return self.rows[i].element(j)
 
     @functools.cached_property
     def model(self) -> control.StateSpace:
