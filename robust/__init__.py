@@ -22,6 +22,7 @@ from .performance import RobustPerformance, robust_performance
 from .reduce import ReductionResult, balanced_reduction, balred, hankel_singular_values
 from .dksyn import DKIteration, MusynResult, musyn
 from .rilc import ReducedController, RilcDesign, design_rilc
+from .decentralized import DecentralizedDesign, coupled_loop_poles, coupled_mu, decentralized_rilc, inner_closed
 
 __all__ = [
     "parse_tf",
@@ -90,4 +91,10 @@ __all__ = [
     "ReducedController",
     "RilcDesign",
     "design_rilc",
+    # decentralized design of a multi-joint machine, checked on the coupled plant
+    "DecentralizedDesign",
+    "decentralized_rilc",
+    "inner_closed",
+    "coupled_loop_poles",
+    "coupled_mu",
 ]
