@@ -43,6 +43,7 @@ from .arm_rig import ARM_PD
 from .dynamics import ArmParameters
 from .kinematics import end_effector
 from .motor import MotorParameters
+from .norms import rms, sup
 from .trajectory import JointReference, circle, joint_reference
 
 __all__ = ["ArmILCResult", "arm_loop", "robust_ilc_arm", "random_arm", "ArmStudy", "arm_study"]
@@ -60,9 +61,9 @@ class ArmILCResult:
     errors, learned, corrections, volts : ndarray (K, N, 2)
         e_k = q_d - q (deg), V_k, U_k (deg) and the held command (V) per trial.
     rms, sup : ndarray (K, 2)
-        Joint error norms per trial (deg).
+        Joint error norms of sec. 5.5 per trial (deg; samples 1..N, as :func:`ilc.rms`).
     cartesian_rms, cartesian_sup : ndarray (K,)
-        Tool-point error |p_d - p(q)| per trial (m).
+        The same norms of the tool-point error |p_d - p(q)| per trial (m).
     config : dict
         dt, substeps, quantization, voltage_limit, W1, controller, inner loop.
     """
@@ -212,9 +213,9 @@ def robust_ilc_arm(controller, W1, iterations: int = 30, *, model: ActuatedArm |
     config = {"dt": dt, "substeps": substeps, "quantization": quantization, "voltage_limit": voltage_limit,
               "elbow": elbow, "W1": encode_system(law.continuous), "controller": encode_system(loop)}
     e = out["errors"]
-    return ArmILCResult(t=reference.t, reference=reference.q, **out, rms=np.sqrt(np.mean(e ** 2, axis=1)),
-                        sup=np.max(np.abs(e), axis=1), cartesian_rms=np.sqrt(np.mean(tool ** 2, axis=1)),
-                        cartesian_sup=np.max(tool, axis=1), config=config)
+    # the norms of sec. 5.5 (samples 1..N), as the adaptive ILC's, so the two compare
+    return ArmILCResult(t=reference.t, reference=reference.q, **out, rms=rms(np.swapaxes(e, 1, 2)),
+                        sup=sup(np.swapaxes(e, 1, 2)), cartesian_rms=rms(tool), cartesian_sup=sup(tool), config=config)
 
 
 def _compiled_trial(loop, model, reference, dt, substeps, quantization, voltage_limit):

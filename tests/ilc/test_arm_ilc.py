@@ -87,7 +87,7 @@ def test_learning_converges_and_norms_are_consistent(short):
     # then the error settles at the limit (5.2), which W1 != 1 keeps above zero on a 1.2 s task
     assert np.all(np.abs(result.rms[-1] - result.rms[-2]) < 0.05 * result.rms[-1])
     assert np.all(result.ratio < 0.3)
-    np.testing.assert_allclose(result.rms, np.sqrt(np.mean(result.errors ** 2, axis=1)), rtol=1e-12)
+    np.testing.assert_allclose(result.rms, np.sqrt(np.mean(result.errors[:, 1:] ** 2, axis=1)), rtol=1e-12)
     assert np.all(result.sup >= result.rms)
     assert result.cartesian_rms[-1] < result.cartesian_rms[0]
     np.testing.assert_array_equal(result.learned[0], 0.0)            # V_1 = 0
