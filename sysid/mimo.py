@@ -45,6 +45,7 @@ from .arx import MimoArxModel, arx_mimo_sweep, order_range
 from .controller import PDController
 from .d2c import d2c
 from .fit import fit_percent
+from .mimo_pem import MimoOEModel, oe_mimo
 from .mimo_record import MimoRecord
 
 __all__ = ["MimoIndirectResult", "indirect_mimo", "MimoSetpointFollowing", "setpoint_following_mimo", "Coupling",
@@ -57,6 +58,8 @@ __all__ = ["MimoIndirectResult", "indirect_mimo", "MimoSetpointFollowing", "setp
 _CANCEL_RTOL = 1e-9
 # A reduction is kept only if its frequency response matches the unreduced one to this.
 _MATCH_RTOL = 1e-6
+MIMO_ROUTES = ("indirect", "direct")
+_MODEL_KEY = {"indirect": "arx", "direct": "oe"}
 
 
 def controller_system(controllers, dt: float) -> control.StateSpace:
@@ -429,8 +432,9 @@ class MimoOrderRow:
         States of the continuous G(s).
     stable : bool
         Whether G(s) is stable (the arm's integrators make it marginally unstable at best).
-    residual : float
-        Relative error of G C (I + G C)^-1 against T, the check of the indirect route.
+    residual : float or None
+        Relative error of G C (I + G C)^-1 against T, the check of the indirect route (None
+        for the direct route, which forms T from G).
     """
 
     order: int
@@ -438,7 +442,7 @@ class MimoOrderRow:
     validation_fit: list | None
     plant_order: int
     stable: bool
-    residual: float
+    residual: float | None
 
     @property
     def score(self) -> float | None:
@@ -458,13 +462,15 @@ class MimoIdentification:
     closed_loop : StateSpace
         The selected ARX closed loop T(z).
     plant_discrete, plant : StateSpace
-        G(z) by the indirect route and G(s) = d2c(G(z)) (inverse ZOH).
-    arx : MimoArxModel
+        G(z) by the route and G(s) = d2c(G(z)) (inverse ZOH).
+    arx : MimoArxModel or MimoOEModel
+        The selected fit: the ARX closed loop (indirect route) or the OE plant (direct route).
     validation : MimoSetpointFollowing
     controller : dict or list
         The controller record of the estimation experiment.
     estimation, validation_record : str
         Record names.
+    route : {"indirect", "direct"}
     """
 
     rows: tuple
@@ -477,6 +483,7 @@ class MimoIdentification:
     controller: Any
     estimation: str
     validation_record: str
+    route: str = "indirect"
 
     @property
     def selected(self) -> MimoOrderRow:
@@ -485,27 +492,34 @@ class MimoIdentification:
     def to_dict(self) -> dict[str, Any]:
         return {"system": encode_system(self.plant), "plant_discrete": encode_system(self.plant_discrete),
                 "closed_loop": encode_system(self.closed_loop), "order": self.order,
-                "table": [asdict(row) for row in self.rows], "arx": self.arx.to_dict(),
+                "table": [asdict(row) for row in self.rows], _MODEL_KEY[self.route]: self.arx.to_dict(),
                 "validation": self.validation.to_dict(), "controller": self.controller,
-                "records": {"estimation": self.estimation, "validation": self.validation_record}}
+                "records": {"estimation": self.estimation, "validation": self.validation_record}, "route": self.route}
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "MimoIdentification":
+        route = data.get("route", "indirect")
+        model = (MimoArxModel if route == "indirect" else MimoOEModel).from_dict(data[_MODEL_KEY[route]])
         return cls(tuple(MimoOrderRow(**row) for row in data["table"]), data["order"],
                    *(decode_system(data[k], f"plant '{k}'") for k in ("closed_loop", "plant_discrete", "system")),
-                   MimoArxModel.from_dict(data["arx"]), MimoSetpointFollowing.from_dict(data["validation"]),
-                   data["controller"], data["records"]["estimation"], data["records"]["validation"])
+                   model, MimoSetpointFollowing.from_dict(data["validation"]),
+                   data["controller"], data["records"]["estimation"], data["records"]["validation"], route)
 
 
-def identify_mimo(estimation: MimoRecord, validation: MimoRecord, orders="1:6", controller=None) -> MimoIdentification:
+def identify_mimo(estimation: MimoRecord, validation: MimoRecord, orders="1:6", controller=None, *,
+                  route: str = "indirect", integrators=0) -> MimoIdentification:
     """Identify a multi-channel plant from closed-loop records (thesis ch. 4 in matrix form).
 
-    For every order n: the multi-output ARX closed loop T(z) (na = nb = n, nk = 1) from the
-    estimation record's set-points to its outputs, both taken about the record's operating
-    point; G(z) = T (I - T)^-1 C(z)^-1 with the digital controller the experiment ran
-    (:func:`indirect_mimo`); G(s) by inverse ZOH (negative real poles become pairs at the
-    Nyquist frequency, as in :func:`~sysid.identify.identify`); set-point following of G(s)
-    on the validation record per output. The order with the best mean validation fit wins.
+    Indirect route (default): for every order n, the multi-output ARX closed loop T(z)
+    (na = nb = n, nk = 1) from the estimation record's set-points to its outputs, both taken
+    about the record's operating point; G(z) = T (I - T)^-1 C(z)^-1 with the digital controller
+    the experiment ran (:func:`indirect_mimo`). Direct route: for every order n, the MIMO OE
+    plant from the measured commands to the outputs (:func:`sysid.oe_mimo`, nf = nb = n,
+    nk = 1, with ``integrators``), which never divides by the sensitivity and so keeps the
+    low frequencies where |S| << 1 (the indirect route needs T there to |S|). Both: G(s) by
+    inverse ZOH (negative real poles become pairs at the Nyquist frequency, as in
+    :func:`~sysid.identify.identify`); set-point following of G(s) on the validation record
+    per output. The order with the best mean validation fit wins.
 
     Parameters
     ----------
@@ -515,32 +529,45 @@ def identify_mimo(estimation: MimoRecord, validation: MimoRecord, orders="1:6", 
     orders : str or iterable of int
     controller : sequence of PDController or system, optional
         Default: the one in each record's sidecar.
+    route : {"indirect", "direct"}
+    integrators : int, sequence or matrix of int
+        Direct route: the known integrators K_ij of :func:`sysid.oe_mimo` (the arm:
+        ``[[1, 0], [0, 1]]``, each joint integrates its own drive).
 
     Returns
     -------
     MimoIdentification
     """
     orders = order_range(orders)
+    if route not in MIMO_ROUTES:
+        raise ConfigError(f"'route': {route!r}; expected one of {', '.join(MIMO_ROUTES)}")
     for record in (estimation, validation):
         if record.outputs != record.inputs:
             raise ModelError(f"experiment '{record.name}': {record.outputs} outputs but {record.inputs} commands; the "
-                             "indirect route needs one command per output")
+                             "closed-loop routes need one command per output")
     c_est = record_controllers(estimation) if controller is None else controller
     C = controller_system(c_est, estimation.dt)
-    y0, _ = estimation.operating_point()
-    sweep = arx_mimo_sweep(estimation.y - y0, estimation.r - y0, orders, 1, dt=estimation.dt,
-                           name=estimation.name, labels=("y", "r"))
-    results = {n: _one_order(sweep[n], C, controller, estimation, validation)
+    y0, u0 = estimation.operating_point()
+    if route == "indirect":
+        sweep = arx_mimo_sweep(estimation.y - y0, estimation.r - y0, orders, 1, dt=estimation.dt,
+                               name=estimation.name, labels=("y", "r"))
+        models = {n: sweep[n] for n in orders}
+    else:
+        # nb = nf: with nk = 1 no element then needs a pole at z = 0 in the row's common
+        # denominator (a pure delay, which d2c cannot map back to continuous time)
+        models = {n: oe_mimo(estimation.y - y0, estimation.u - u0, n, n, 1, integrators=integrators,
+                             dt=estimation.dt, name=estimation.name) for n in orders}
+    results = {n: _one_order(n, models[n], C, controller, estimation, validation, route)
                for n in progress(orders, desc="orders", unit="order")}
     candidates = [n for n in orders if results[n][0].score is not None]
     if not candidates:
-        raise DesignError(f"experiment '{estimation.name}': every ARX closed loop of orders {orders[0]}..{orders[-1]} "
-                          "is unstable, so none can be validated; check the records and the orders")
+        raise DesignError(f"experiment '{estimation.name}': every closed loop of orders {orders[0]}..{orders[-1]} "
+                          f"({route} route) is unstable, so none can be validated; check the records and the orders")
     best = max(candidates, key=lambda n: results[n][0].score)
-    row, plant_d, plant, follow = results[best]
+    row, closed, plant_d, plant, follow = results[best]
     record = estimation.metadata.get("controller") if controller is None else _controller_field(controller)
-    return MimoIdentification(tuple(results[n][0] for n in orders), best, sweep[best].model, plant_d, plant,
-                              sweep[best], follow, record, estimation.name, validation.name)
+    return MimoIdentification(tuple(results[n][0] for n in orders), best, closed, plant_d, plant,
+                              models[best], follow, record, estimation.name, validation.name, route)
 
 
 def _controller_field(controller):
@@ -549,10 +576,14 @@ def _controller_field(controller):
     return [c.to_dict() for c in controller]
 
 
-def _one_order(model: MimoArxModel, C, controller, estimation: MimoRecord, validation: MimoRecord):
-    T = model.model
-    recovery = indirect_mimo(T, C)
-    plant_d = recovery.system
+def _one_order(n, model, C, controller, estimation: MimoRecord, validation: MimoRecord, route):
+    if route == "indirect":
+        T = model.model
+        recovery = indirect_mimo(T, C)
+        plant_d, residual = recovery.system, recovery.residual
+    else:
+        plant_d, residual = model.model, None
+        T = control.feedback(plant_d * C, np.eye(plant_d.noutputs))
     plant = d2c(plant_d, "zoh", negative_real="pair")
     follow, est_fit = None, None
     if is_stable(T):
@@ -560,7 +591,7 @@ def _one_order(model: MimoArxModel, C, controller, estimation: MimoRecord, valid
         y0, _ = estimation.operating_point()
         yhat = _simulate(T, estimation.r - y0)
         est_fit = [fit_percent(estimation.y[:, i] - y0[i], yhat[:, i]) for i in range(estimation.outputs)]
-    row = MimoOrderRow(order=model.na, estimation_fit=est_fit,
+    row = MimoOrderRow(order=n, estimation_fit=est_fit,
                        validation_fit=None if follow is None else follow.fit.tolist(),
-                       plant_order=int(plant.nstates), stable=is_stable(plant), residual=recovery.residual)
-    return row, plant_d, plant, follow
+                       plant_order=int(plant.nstates), stable=is_stable(plant), residual=residual)
+    return row, T, plant_d, plant, follow

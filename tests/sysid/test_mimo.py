@@ -5,6 +5,8 @@ import control
 import numpy as np
 import pytest
 
+import ilcdata
+from ilc.linearize import linearize
 from ilcbase.errors import ConfigError, ModelError
 from ilcbase.lti import freqresp
 from sysid.closed_loop import indirect
@@ -13,6 +15,8 @@ from sysid.mimo import (
     Coupling, MimoIdentification, MimoIndirectResult, controller_system, coupling, identify_mimo, indirect_mimo,
     record_controllers, setpoint_following_mimo,
 )
+from sysid.mimo_pem import MimoOEModel
+from sysid.mimo_record import read_mimo_record
 from sysid.nonlinear_rig import NonlinearPlant, NonlinearRig
 
 DT = 0.004
@@ -212,3 +216,21 @@ def test_identification_needs_square_records(records):
 def test_coupling_of_a_singular_plant():
     with pytest.raises(ModelError, match=r"singular at some frequency"):
         coupling(control.ss([], [], [], [[1.0, 1.0], [1.0, 1.0]]), [1.0])
+
+
+def test_direct_route_on_the_bundled_encoder_records():
+    """issue 14: the direct route (MIMO OE from u) meets the bounds where the indirect ARX is 35 dB off."""
+    est, val = (read_mimo_record(ilcdata.path(f"arm-{kind}.csv")) for kind in ("square", "varying"))
+    result = identify_mimo(est, val, "2:2", route="direct", integrators=[[1, 0], [0, 1]])
+    assert result.route == "direct" and result.selected.residual is None
+    truth = freqresp(linearize(q=est.operating_point()[0]), OMEGA)
+    error = np.abs(20 * np.log10(np.abs(freqresp(result.plant, OMEGA)) / np.abs(truth)))
+    assert error[:, 0, 0].max() < 2.0 and error[:, 1, 1].max() < 2.0   # G(s) after d2c, not only G(z)
+    strong = np.abs(truth[:, 0, 1]) > 0.1 * np.abs(truth[:, 0, 0])      # above -20 dB of the diagonal
+    assert strong.any() and error[strong, 0, 1].max() < 6.0
+    # set-point following on the other record: the encoder's 0.01 deg is the floor
+    assert min(result.validation.fit) > 98.0
+    back = MimoIdentification.from_dict(result.to_dict())
+    assert back.route == "direct" and isinstance(back.arx, MimoOEModel)
+    with pytest.raises(ConfigError, match="'route': 'both'; expected one of indirect, direct"):
+        identify_mimo(est, val, "2:2", route="both")
