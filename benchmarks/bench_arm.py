@@ -18,7 +18,7 @@ import control
 import numpy as np
 
 import ilcdata
-from ilc import ActuatedArm, adaptive_ilc, arm_loop, arm_study, circle_midpoint, linearize, robust_ilc_arm
+from ilc import ActuatedArm, adaptive_ilc, arm_loop, arm_study, linearize, robust_ilc_arm
 from ilc.arm_rig import ARM_PD
 from ilc.trajectory import circle, joint_reference
 from ilcbase.lti import freqresp
@@ -49,7 +49,8 @@ def identification():
 
 def design(model, y0):
     P = controller_system(ARM_PD, DT)
-    plants = [inner_closed(model.element(i, i), control.ss(P[i, i]), DT) for i in range(2)]
+    # each joint's own PD (a sub-block of the 2x2 realization P is not minimal)
+    plants = [inner_closed(model.element(i, i), controller_system([ARM_PD[i]], DT), DT) for i in range(2)]
     start = time.perf_counter()
     decentral = decentralized_rilc(plants, W1, W2, dt=DT)
     elapsed = time.perf_counter() - start

@@ -23,14 +23,14 @@ Per trial: RMS and sup of the joint errors (deg) and of the tool point's Cartesi
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
 import control
 import numpy as np
 import scipy.signal
 
-from ilcbase.artifacts import decode_array, decode_system, encode_array, encode_system
+from ilcbase.artifacts import decode_array, encode_array, encode_system
 from ilcbase.errors import ConfigError, ModelError
 from ilcbase.lti import as_statespace, is_continuous, sample_time
 from ilcbase.progress import progress
@@ -261,8 +261,6 @@ def random_arm(rng: np.random.Generator, base: ActuatedArm | None = None) -> Act
 
 
 def _motor_fields(motor: MotorParameters) -> dict:
-    from dataclasses import fields
-
     return {f.name: getattr(motor, f.name) for f in fields(motor) if f.init}
 
 

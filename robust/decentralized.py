@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from ilcbase.artifacts import decode_system, encode_system
 from ilcbase.errors import ModelError
 from ilcbase.lti import as_statespace, freqresp, is_continuous, sample_time
 
@@ -68,14 +69,10 @@ class DecentralizedDesign:
         return [float(d.performance.peak) for d in self.designs]
 
     def to_dict(self) -> dict:
-        from ilcbase.artifacts import encode_system
-
         return {"designs": [d.to_dict() for d in self.designs], "plants": [encode_system(p) for p in self.plants]}
 
     @classmethod
     def from_dict(cls, data) -> "DecentralizedDesign":
-        from ilcbase.artifacts import decode_system
-
         return cls(tuple(RilcDesign.from_dict(d) for d in data["designs"]),
                    tuple(decode_system(p, "decentralized 'plants'") for p in data["plants"]))
 
