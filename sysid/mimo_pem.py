@@ -298,7 +298,7 @@ def _starts(data, nb, nf, nk) -> list:
 
     Steiglitz-McBride first. With poles crowded at z = 1 against the record's length (time
     constants of seconds at 4 ms) its start can fall in a basin where a pole near z = -1 all but
-    cancels a zero (measured on the bundled arm records: a cost 30 % above the minimum and an
+    cancels a zero (measured on the bundled arm records: a cost 25 % above the minimum and an
     off-diagonal element 50 dB off at 0.1 rad/s). A ZOH model of a mechanical plant has its
     poles on the positive real axis, so the second start mirrors the start's negative real
     poles there, and the third puts the poles at 1 - 10^-k (k = 1 .. nf, a decade apart, from
