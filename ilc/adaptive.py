@@ -151,6 +151,38 @@ class AdaptiveILCResult:
         return cls(dt=float(d["dt"]), reference=JointReference(*(np.asarray(r[k]) for k in ("t", "q", "qd", "qdd"))),
                    config=dict(d["config"]), gains=AdaptiveGains.from_dict(d["gains"]), model=d["model"], **arrays)
 
+    def plot(self, plot_type: str = "convergence", *, trials=None, ax=None):
+        """Joint error norms per trial, or the joint errors of chosen trials (cf. thesis ch. 6 figures).
+
+        Parameters
+        ----------
+        plot_type : {"convergence", "error"}
+            "convergence" (axes 1 x 1): RMS and sup of each joint's error per trial, log scale.
+            "error" (axes 2 x 1, joint 1 above joint 2): e_k(t) of the chosen ``trials``.
+        trials : int or sequence of int, optional
+            "error": trial numbers from 1 to K; default the first and the last.
+        ax : matplotlib Axes or array of Axes, optional
+            Axes to draw into (the shape above); default a new figure.
+
+        Returns
+        -------
+        control.ControlPlot
+            ``.axes`` (2-D array of Axes), ``.lines`` (the Line2D drawn, per axes), ``.figure``.
+        """
+        from ilcbase._plotting import check_choice, check_trials, per_trial, time_panels
+
+        kind = check_choice(plot_type, "plot_type", ("convergence", "error"))
+        K = self.errors.shape[0]
+        title = f"adaptive ILC, {K} trials"
+        if kind == "convergence":
+            series = {}
+            for j in range(2):
+                series.update({f"RMS joint {j + 1}": self.rms[:, j], f"sup joint {j + 1}": self.sup[:, j]})
+            return per_trial(ax, series, ylabel="joint error norm (deg)", title=title)
+        chosen = check_trials(trials, K, (1, K))
+        panels = [(f"e joint {j + 1} (deg)", {f"trial {k}": self.errors[k - 1, :, j] for k in chosen}) for j in range(2)]
+        return time_panels(ax, self.reference.t, panels, title=title)
+
 
 def adaptive_ilc(iterations: int = 30, *, model: ActuatedArm | None = None, gains: AdaptiveGains | None = None,
                  reference: JointReference | None = None, dt: float = 0.004, substeps: int = 4,

@@ -155,6 +155,41 @@ class ClassicalILCResult:
         return cls(float(d["dt"]), UpdateLaw.from_dict(d["law"]), *(np.asarray(d[k], float) for k in
                    ("x0", "errors", "inputs", "rms", "sup")), float(d["contraction"]))
 
+    def plot(self, plot_type: str = "convergence", *, trials=None, ax=None):
+        """Error norms per trial, or the error of chosen trials, for each output.
+
+        Parameters
+        ----------
+        plot_type : {"convergence", "error"}
+            "convergence" (axes 1 x 1): RMS and sup of each output's error per trial k, log
+            scale. "error" (axes m x 1, one per output): e_k(t) of the chosen ``trials``.
+        trials : int or sequence of int, optional
+            "error": trial numbers from 1 to K; default the first and the last.
+        ax : matplotlib Axes or array of Axes, optional
+            Axes to draw into (the shape above); default a new figure.
+
+        Returns
+        -------
+        control.ControlPlot
+            ``.axes`` (2-D array of Axes), ``.lines`` (the Line2D drawn, per axes), ``.figure``.
+        """
+        from ilcbase._plotting import check_choice, check_trials, per_trial, time_panels
+
+        kind = check_choice(plot_type, "plot_type", ("convergence", "error"))
+        K, N, m = self.errors.shape
+        names = [""] if m == 1 else [f" y{i + 1}" for i in range(m)]
+        title = f"{self.law.kind}-type ILC (contraction {self.contraction:.4g})"
+        if kind == "convergence":
+            series = {}
+            for i, name in enumerate(names):
+                series.update({f"RMS{name}": self.rms[:, i], f"sup{name}": self.sup[:, i]})
+            return per_trial(ax, series, ylabel="error norm", title=title)
+        chosen = check_trials(trials, K, (1, K))
+        t = self.dt * np.arange(N)
+        panels = [(f"error{name}", {f"trial {k}": self.errors[k - 1, :, i] for k in chosen})
+                  for i, name in enumerate(names)]
+        return time_panels(ax, t, panels, title=title)
+
 
 def classical_ilc(system, law: UpdateLaw, reference, dt: float, iterations: int = 30, *, x0=None,
                   u1=None) -> ClassicalILCResult:

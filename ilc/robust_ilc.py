@@ -88,6 +88,36 @@ class Contraction:
         return cls(np.asarray(d["omega"]), continuous, np.asarray(d["sampled"]),
                    float(d["peak"]), float(d["peak_omega"]), [list(map(float, b)) for b in d["growing"]])
 
+    def plot(self, *, ax=None):
+        """|W1 S_G| per frequency, sampled (and continuous), the bound 1 and the bands where error grows.
+
+        The factors are magnitudes, not responses, so there is no ``to_frd``.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Axes to draw into; default a new figure.
+
+        Returns
+        -------
+        control.ControlPlot
+            ``.axes`` (1 x 1), ``.lines`` (the Line2D drawn), ``.figure``.
+        """
+        from ilcbase._plotting import Canvas
+
+        canvas = Canvas(ax)
+        a = canvas[0, 0]
+        a.loglog(self.omega, self.sampled, color="C0", linewidth=1.3, label="|W1 S| of the sampled loop")
+        if self.continuous is not None:
+            a.loglog(self.omega, self.continuous, "--", color="C1", linewidth=1.0, label="|W1 S_G| continuous")
+        a.plot([self.peak_omega], [self.peak], "v", color="C3", label=f"peak {self.peak:.4g} at {self.peak_omega:.4g} rad/s")
+        a.axhline(1.0, color="k", linestyle=":", linewidth=0.9, label="1: error content grows above")
+        for k, (low, high) in enumerate(self.growing):
+            a.axvspan(low, high, color="C3", alpha=0.15, label="grows per trial" if k == 0 else None)
+        a.set_xlabel("frequency (rad/s)")
+        a.set_ylabel("contraction factor")
+        return canvas.finish(title="contraction of the learning map")
+
 
 @dataclass(frozen=True)
 class RobustILCResult:
@@ -190,6 +220,42 @@ class RobustILCResult:
             rig=None if d.get("rig") is None else RigEffects.from_dict(d["rig"]),
             saturated=None if d.get("saturated") is None else np.asarray(d["saturated"], float),
         )
+
+    def plot(self, plot_type: str = "convergence", *, trials=None, ax=None):
+        """The trials' error norms, the error of chosen trials, or the contraction factor.
+
+        Parameters
+        ----------
+        plot_type : {"convergence", "error", "contraction"}
+            "convergence" (axes 1 x 1): RMS and sup of e_k per trial k (sec. 5.5), log scale,
+            with the limit (5.2) dashed when it exists. "error" (axes 1 x 1): e_k(t) of the
+            chosen ``trials`` and the limit error. "contraction": :meth:`Contraction.plot`.
+        trials : int or sequence of int, optional
+            "error": trial numbers from 1 to ``iterations``; default the first and the last.
+        ax : matplotlib Axes, optional
+            Axes to draw into; default a new figure.
+
+        Returns
+        -------
+        control.ControlPlot
+            ``.axes`` (1 x 1), ``.lines`` (the Line2D drawn), ``.figure``.
+        """
+        from ilcbase._plotting import check_choice, check_trials, per_trial, time_panels
+
+        kind = check_choice(plot_type, "plot_type", ("convergence", "error", "contraction"))
+        what = "digital loop" if self.digital else "robust ILC"
+        if kind == "contraction":
+            return self.contraction.plot(ax=ax)
+        if kind == "convergence":
+            return per_trial(ax, {"RMS": self.rms, "sup": self.sup},
+                             limits={"RMS": self.limit_rms, "sup": self.limit_sup}, ylabel="error norm (deg)",
+                             title=f"{what}: {self.iterations} trials")
+        chosen = check_trials(trials, self.iterations, (1, self.iterations))
+        signals = {f"trial {k}": self.errors[k - 1] for k in chosen}
+        if self.limit_error is not None:
+            signals["limit e_inf"] = self.limit_error
+        t = self.dt * np.arange(self.reference.size)
+        return time_panels(ax, t, [("error e_k (deg)", signals)], title=f"{what}: error of trials {chosen}")
 
 
 def robust_ilc(plant, controller, W1, reference, dt: float, iterations: int = 30, *, filter=None,

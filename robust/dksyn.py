@@ -210,6 +210,69 @@ class MusynResult:
         fields["scalings"] = tuple(MagnitudeFit.from_dict(f) for f in record["scalings"])
         return cls(**fields)
 
+    def to_frd(self, which: str = "closed_loop", omega=None) -> control.FrequencyResponseData:
+        """N = F_l(P, K) or K as python-control frequency response data (outputs, inputs, frequencies).
+
+        Parameters
+        ----------
+        which : {"closed_loop", "controller"}
+        omega : array_like, optional
+            Frequencies (rad/s); default the check grid ``omega_check``, where the mu bounds
+            to quote were computed. The mu curves are bounds, not responses: they stay arrays.
+        """
+        from ilcbase._plotting import check_choice, check_grid, frd
+
+        system = {"closed_loop": self.closed_loop, "controller": self.controller}[
+            check_choice(which, "which", ("closed_loop", "controller"))]
+        omega = check_grid(self.omega_check if omega is None else omega)
+        return frd(freqresp(system, omega), omega, sample_time(system), name={"closed_loop": "N", "controller": "K"}[which])
+
+    def plot(self, plot_type: str = "mu", *, ax=None):
+        """The mu bounds of the returned controller's loop, or the D-K iterations' history.
+
+        Parameters
+        ----------
+        plot_type : {"mu", "history"}
+            "mu" (axes 1 x 1): upper and lower bound of mu of N on the check grid, the design
+            grid's upper bound (markers), ||D N D^-1||_inf (a bound at every frequency) and the
+            target. "history" (axes 1 x 1): per iteration the mu peak on the design grid, the
+            K-step's gamma and the scaled norm, the returned iteration marked.
+        ax : matplotlib Axes, optional
+            Axes to draw into; default a new figure.
+
+        Returns
+        -------
+        control.ControlPlot
+            ``.axes`` (1 x 1), ``.lines`` (the Line2D drawn), ``.figure``.
+        """
+        from ilcbase._plotting import Canvas, check_choice
+
+        kind = check_choice(plot_type, "plot_type", ("mu", "history"))
+        canvas = Canvas(ax)
+        a = canvas[0, 0]
+        if kind == "history":
+            index = [it.index for it in self.history]
+            a.plot(index, [it.mu_peak for it in self.history], "o-", label="mu peak (design grid)")
+            a.plot(index, [it.gamma for it in self.history], "s--", label="gamma of the K-step")
+            a.plot(index, [it.scaled_norm for it in self.history], "^:", label="||D N D^-1||_inf")
+            best = next(it for it in self.history if it.index == self.best_iteration)
+            a.plot([best.index], [best.mu_peak], "*", color="k", markersize=12,
+                   label=f"returned: iteration {best.index}")
+            a.set_xlabel("D-K iteration")
+            a.set_ylabel("peak")
+            return canvas.finish(title=f"D-K iteration ({self.stop_reason})")
+        a.semilogx(self.omega_check, self.mu_upper_check, color="C0", linewidth=1.4, label="mu upper bound")
+        a.semilogx(self.omega_check, self.mu_lower_check, "--", color="C1", linewidth=1.0, label="mu lower bound")
+        a.semilogx(self.omega, self.mu_upper, "o", color="C0", markersize=3, label="upper bound, design grid")
+        a.axhline(self.scaled_norm, color="C2", linestyle="-.", linewidth=0.9,
+                  label=f"||D N D^-1||_inf = {self.scaled_norm:.4g}")
+        if self.target is not None:
+            a.axhline(self.target, color="k", linestyle=":", linewidth=0.9, label=f"target {self.target:g}")
+        a.set_xlabel("frequency (rad/s)")
+        a.set_ylabel("mu")
+        return canvas.finish(title=f"mu of N = F_l(P, K): peak {self.mu_peak_check:.4g} "
+                                   f"at {self.mu_peak_check_frequency:.4g} rad/s")
+
 
 _ARRAYS = ("omega", "mu_upper", "omega_check", "mu_upper_check", "mu_lower_check")
 

@@ -137,6 +137,38 @@ class MussvResult:
             rtol=float(data["rtol"]),
         )
 
+    def plot(self, *, ax=None):
+        """Upper and lower bounds of mu per frequency (per frequency index when ``omega`` is None).
+
+        The bounds are magnitudes of no transfer function, so this result has no ``to_frd``; M
+        itself is the caller's (an FRD goes into :func:`mussv` as it is).
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Axes to draw into; default a new figure.
+
+        Returns
+        -------
+        control.ControlPlot
+            ``.axes`` (1 x 1), ``.lines`` (the Line2D drawn), ``.figure``.
+        """
+        from ilcbase._plotting import Canvas
+
+        canvas = Canvas(ax)
+        a = canvas[0, 0]
+        x = np.arange(self.upper.size) if self.omega is None else self.omega
+        a.plot(x, self.upper, color="C0", linewidth=1.4, label="upper bound sigma(D M D^-1)")
+        a.plot(x, self.lower, "--", color="C1", linewidth=1.0, label="lower bound rho(M Delta)")
+        a.plot([x[self.peak_index]], [self.peak], "v", color="C3", label=f"peak {self.peak:.4g}")
+        if self.omega is not None:
+            a.set_xscale("log")
+            a.set_xlabel("frequency (rad/s)")
+        else:
+            a.set_xlabel("frequency index")
+        a.set_ylabel("mu")
+        return canvas.finish(title=f"structured singular value, blocks {self.blocks}")
+
 
 def mussv(M, blocks, omega=None, *, rtol: float = 1e-9) -> MussvResult:
     """Structured singular value bounds of M for the block structure ``blocks``.

@@ -97,6 +97,38 @@ class RobustPerformance:
                    peak_frequency=float(data["peak_frequency"]), agreement=float(data["agreement"]),
                    violations=[list(map(float, v)) for v in data["violations"]], filtered=bool(data["filtered"]))
 
+    def plot(self, *, ax=None):
+        """|W1 S| + |W2 T| of (5.1) with its parts, the bound 1, the peak and the bands that violate it.
+
+        The curves are magnitudes, not transfer functions, so this result has no ``to_frd``
+        (S and T themselves: :meth:`robust.DigitalLoop.to_frd`, or ``control.frd`` of the loop).
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Axes to draw into; default a new figure.
+
+        Returns
+        -------
+        control.ControlPlot
+            ``.axes`` (1 x 1), ``.lines`` (the Line2D drawn), ``.figure``.
+        """
+        from ilcbase._plotting import Canvas
+
+        canvas = Canvas(ax)
+        a = canvas[0, 0]
+        a.loglog(self.omega, self.direct, color="C0", linewidth=1.4, label="|W1 S| + |W2 T|")
+        a.loglog(self.omega, self.nominal, "--", color="C1", linewidth=1.0, label="|W1 S| (nominal performance)")
+        a.loglog(self.omega, self.stability, "--", color="C2", linewidth=1.0, label="|W2 T| (robust stability)")
+        a.axhline(1.0, color="k", linestyle=":", linewidth=0.9, label="bound 1")
+        a.plot([self.peak_frequency], [self.peak], "v", color="C3",
+               label=f"peak {self.peak:.4g} at {self.peak_frequency:.4g} rad/s")
+        for k, (low, high) in enumerate(self.violations):
+            a.axvspan(low, high, color="C3", alpha=0.15, label="violates (5.1)" if k == 0 else None)
+        a.set_xlabel("frequency (rad/s)")
+        a.set_ylabel("magnitude")
+        return canvas.finish(title="robust performance (5.1)" + (" with the filter in the loop" if self.filtered else ""))
+
 
 def robust_performance(C, Gn, W1, W2, omega, filter=None) -> RobustPerformance:
     """Robust performance peak of C on Gn with weights W1, W2 (thesis (5.1), (5.5), (5.7)).

@@ -110,6 +110,64 @@ class ReductionResult:
                    error=float(data["error"]), error_frequency=float(data["error_frequency"]),
                    note=data["note"], **arrays)
 
+    def to_frd(self, which: str = "reduced") -> control.FrequencyResponseData:
+        """The reduced model, the full one or their difference on the error grid ``omega``, as FRD.
+
+        Parameters
+        ----------
+        which : {"reduced", "full", "error"}
+            Gr, G, or G - Gr (its largest singular value over the grid is ``error``).
+        """
+        from ilcbase._plotting import check_choice, frd
+
+        check_choice(which, "which", ("reduced", "full", "error"))
+        full, reduced = freqresp(self.full, self.omega), freqresp(self.system, self.omega)
+        response = {"reduced": reduced, "full": full, "error": full - reduced}[which]
+        name = {"reduced": f"Gr (order {self.order})", "full": f"G (order {self.full.nstates})", "error": "G - Gr"}
+        return frd(response, self.omega, sample_time(self.full), name=name[which])
+
+    def plot(self, plot_type: str = "bode", *, ax=None):
+        """The full and the reduced model's Bode plots, or the Hankel singular values kept and discarded.
+
+        Parameters
+        ----------
+        plot_type : {"bode", "hsv"}
+            "bode": :func:`control.bode_plot` of :meth:`to_frd` "full" and "reduced" (axes
+            2 outputs x inputs, python-control's layout; frequencies above 0 of ``omega``).
+            "hsv" (axes 1 x 1): the Hankel singular values of the stable part on a log scale,
+            those kept and those discarded, with the error bound and the measured error.
+        ax : matplotlib Axes or array of Axes, optional
+            Axes to draw into (the shape above); default a new figure.
+
+        Returns
+        -------
+        control.ControlPlot
+            ``.axes`` (2-D array of Axes), ``.lines`` (the Line2D drawn, per axes), ``.figure``.
+        """
+        from ilcbase._plotting import Canvas, bode, check_choice, frd
+
+        if check_choice(plot_type, "plot_type", ("bode", "hsv")) == "bode":
+            positive = self.omega > 0
+            responses = []
+            for which in ("full", "reduced"):
+                data = self.to_frd(which)
+                responses.append(frd(np.moveaxis(data.frdata, -1, 0)[positive], self.omega[positive], data.dt,
+                                     name=data.name))
+            return bode(responses, [responses[0].name, f"{responses[1].name}, {self.method}"], ax)
+        canvas = Canvas(ax)
+        a = canvas[0, 0]
+        kept = self.order - self.n_unstable
+        index = np.arange(1, self.hsv.size + 1)
+        a.semilogy(index[:kept], self.hsv[:kept], "o", color="C0", label=f"kept ({kept})")
+        a.semilogy(index[kept:], self.hsv[kept:], "x", color="C3", label=f"discarded ({self.hsv.size - kept})")
+        if self.bound > 0:   # nothing discarded: bound and error are 0, off a log axis
+            a.axhline(self.bound, color="k", linestyle=":", linewidth=0.9,
+                      label=f"bound 2 sum discarded = {self.bound:.3g}")
+            a.axhline(self.error, color="C1", linestyle="--", linewidth=0.9, label=f"measured error {self.error:.3g}")
+        a.set_xlabel("state i (balanced)")
+        a.set_ylabel("Hankel singular value")
+        return canvas.finish(title=self.note.split(";")[0])
+
 
 def hankel_singular_values(sys) -> np.ndarray:
     """Hankel singular values, descending; ``inf`` for each unstable pole (as MATLAB's ``hsvd``).

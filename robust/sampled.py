@@ -163,6 +163,65 @@ class DigitalLoop:
         fields.update({name: None if record[name] is None else decode_array(record[name]) for name in _ARRAYS})
         return cls(**fields)
 
+    def to_frd(self, which: str = "loop") -> control.FrequencyResponseData:
+        """A response of the analysed loop on its grid ``omega``, as python-control frequency response data.
+
+        Parameters
+        ----------
+        which : {"loop", "sensitivity", "complementary"}
+            L = C_d F_d G_d, S = 1/(1 + L) or T = L/(1 + L) on the unit circle (``dt`` set).
+            ``rp`` is a sum of magnitudes, not a response: it stays an array.
+        """
+        from ilcbase._plotting import check_choice, frd
+
+        check_choice(which, "which", _RESPONSES)
+        parts = [self.controller, self.plant] + ([self.filter] if self.filter is not None else [])
+        L = np.prod([freqresp(p, self.omega) for p in parts], axis=0)
+        response = {"loop": L, "sensitivity": 1.0 / (1.0 + L), "complementary": L / (1.0 + L)}[which]
+        return frd(response, self.omega, self.dt, name=_RESPONSE_NAMES[which])
+
+    def plot(self, plot_type: str = "sensitivity", *, ax=None):
+        """|S| and |W1 S| + |W2 T| of the digital loop up to the Nyquist frequency, or the Bode plot of L.
+
+        Parameters
+        ----------
+        plot_type : {"sensitivity", "bode"}
+            "sensitivity" (axes 1 x 1): |S| with its peak 1/(modulus margin), the robust
+            performance curve and the bound 1 when the loop was analysed with weights, the
+            Nyquist frequency. "bode": :func:`control.bode_plot` of :meth:`to_frd` ("loop"),
+            axes 2 x 1.
+        ax : matplotlib Axes or array of Axes, optional
+            Axes to draw into (the shape above); default a new figure.
+
+        Returns
+        -------
+        control.ControlPlot
+            ``.axes`` (2-D array of Axes), ``.lines`` (the Line2D drawn, per axes), ``.figure``.
+        """
+        from ilcbase._plotting import Canvas, bode, check_choice
+
+        if check_choice(plot_type, "plot_type", ("sensitivity", "bode")) == "bode":
+            return bode([self.to_frd("loop")], [f"L (dt = {self.dt:g} s, {self.discretization})"], ax)
+        canvas = Canvas(ax)
+        a = canvas[0, 0]
+        a.loglog(self.omega, self.sensitivity, color="C0", linewidth=1.2, label="|S|")
+        a.plot([self.modulus_margin_frequency], [1.0 / self.modulus_margin], "v", color="C0",
+               label=f"peak |S| = 1/{self.modulus_margin:.4g} at {self.modulus_margin_frequency:.4g} rad/s")
+        if self.rp is not None:
+            a.loglog(self.omega, self.rp, color="C1", linewidth=1.2, label="|W1 S| + |W2 T|")
+            a.plot([self.rp_peak_frequency], [self.rp_peak], "v", color="C1",
+                   label=f"peak {self.rp_peak:.4g} at {self.rp_peak_frequency:.4g} rad/s")
+            a.axhline(1.0, color="k", linestyle=":", linewidth=0.9, label="bound 1")
+        a.axvline(self.nyquist, color="0.5", linestyle="--", linewidth=0.8, label=f"Nyquist {self.nyquist:.4g} rad/s")
+        a.set_xlabel("frequency (rad/s)")
+        a.set_ylabel("magnitude")
+        state = "stable" if self.stable else "UNSTABLE"
+        return canvas.finish(title=f"digital loop at dt = {self.dt:g} s ({state}, max |z| = {self.max_pole:.4g})")
+
+
+_RESPONSES = ("loop", "sensitivity", "complementary")
+_RESPONSE_NAMES = {"loop": "L", "sensitivity": "S", "complementary": "T"}
+
 
 _SCALARS = ("dt", "discretization", "max_pole", "gain_margin", "gain_margin_frequency", "gain_margin_lower",
             "gain_margin_lower_frequency", "phase_margin", "phase_margin_frequency", "modulus_margin",

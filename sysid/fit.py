@@ -157,6 +157,33 @@ class Comparison:
         return cls(data["fit"], np.asarray(data["yhat"], float), data["input"], data["record"],
                    data.get("initial", "zero"), np.asarray(data.get("x0", []), float))
 
+    def plot(self, record: Record, *, ax=None):
+        """The measured output of ``record`` against the simulated one (MATLAB ``compare``), and their difference.
+
+        Parameters
+        ----------
+        record : Record
+            The record compared (the result keeps only the simulated output): the same name and
+            number of samples.
+        ax : array of 2 x 1 matplotlib Axes, optional
+            Axes to draw into; default a new figure.
+
+        Returns
+        -------
+        control.ControlPlot
+            ``.axes`` (2 x 1: outputs, residual), ``.lines`` (the Line2D drawn, per axes), ``.figure``.
+        """
+        from ilcbase._plotting import fit_panels
+
+        if not isinstance(record, Record):
+            raise DataError(f"'record': {type(record).__name__}; expected the sysid.Record compared ('{self.record}')")
+        if record.name != self.record or record.n != self.yhat.size:
+            raise DataError(f"'record': '{record.name}' with {record.n} samples; expected the record compared, "
+                            f"'{self.record}' with {self.yhat.size} samples")
+        return fit_panels(ax, record.t, record.y, self.yhat, setpoint=record.r if self.input == "r" else None,
+                          model_label=f"simulated from {self.input}, fit {self.fit:.2f} %", ylabel="y",
+                          title=f"compare on '{self.record}'")
+
 
 def compare(model, record: Record, *, input: str = "r", initial: str = "estimate",
             window: int | None = None) -> Comparison:

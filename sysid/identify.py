@@ -35,7 +35,7 @@ import scipy.signal
 
 from ilcbase.artifacts import decode_system, encode_system
 from ilcbase.errors import ConfigError, DataError, DesignError, ModelError
-from ilcbase.lti import freqresp, is_stable
+from ilcbase.lti import freqresp, is_stable, sample_time
 
 from ._warning import IdentificationWarning
 from .arx import ArxModel, order_range
@@ -268,9 +268,126 @@ class Identification:
                      f"validation fit {row.validation_fit:.4f} %, estimation fit {estimated})")
         return "\n".join(lines)
 
+    def to_frd(self, which: str = "plant", omega=None) -> control.FrequencyResponseData:
+        """The chosen fit's response as python-control frequency response data.
+
+        Parameters
+        ----------
+        which : {"plant", "discrete", "closed_loop"}
+            G(s), G(z) at the record's sample time, or the closed loop T of the chosen fit.
+        omega : array_like, optional
+            Frequencies (rad/s); default the uncertainty set's grid (:data:`UNCERTAINTY_GRID`),
+            for a discrete system its points up to the Nyquist frequency.
+        """
+        from ilcbase._plotting import check_choice, check_grid, frd
+
+        system = {"plant": self.plant, "discrete": self.plant_discrete,
+                  "closed_loop": self.closed_loop}[check_choice(which, "which", _FRD_SYSTEMS)]
+        dt = sample_time(system)
+        if omega is None:
+            omega = _uncertainty_grid()
+            omega = omega[omega <= math.pi / dt] if dt else omega
+        omega = check_grid(omega)
+        return frd(freqresp(system, omega), omega, dt, name=_FRD_NAMES[which])
+
+    def plot(self, plot_type: str = "orders", *, ax=None, criterion: str | None = None, reference=None,
+             omega=None):
+        """Plot the order sweep, the identified plant against references, or the validation.
+
+        Parameters
+        ----------
+        plot_type : {"orders", "bode", "validation"}
+            "orders" (axes 2 x 1): validation fit (line) and estimation fit (dashed) of (4.3)
+            per order, one curve per route and kind of fit, the chosen candidate starred
+            (fits below 0 %, worse than the mean, fall off the bottom); below, an information
+            criterion per order. "bode": :func:`control.bode_plot` of G(s) and of each
+            ``reference`` (axes 2 x 1). "validation": :meth:`SetpointFollowing.plot`.
+        ax : matplotlib Axes or array of Axes, optional
+            Axes to draw into (the shape above); default a new figure.
+        criterion : {"aic", "mdl", "fpe"}, optional
+            "orders": the criterion of the lower panel; default the selection rule's when it is
+            one of them, else AIC.
+        reference : system or dict of str to system, optional
+            "bode": models to compare with (e.g. the true plant of a virtual rig), labelled by
+            their keys ("reference" for a single system).
+        omega : array_like, optional
+            "bode": frequencies (rad/s); default as :meth:`to_frd`.
+
+        Returns
+        -------
+        control.ControlPlot
+            ``.axes`` (2-D array of Axes), ``.lines`` (the Line2D drawn, per axes), ``.figure``.
+        """
+        from ilcbase._plotting import check_choice
+
+        check_choice(plot_type, "plot_type", ("orders", "bode", "validation"))
+        if plot_type == "validation":
+            return self.validation.plot(ax=ax)
+        if plot_type == "bode":
+            return self._plot_bode(reference, omega, ax)
+        return self._plot_orders(criterion, ax)
+
+    def _plot_bode(self, reference, omega, ax):
+        from ilcbase._plotting import bode, frd
+        from ilcbase.lti import as_lti
+
+        identified = self.to_frd("plant", omega)
+        references = {} if reference is None else (
+            dict(reference) if isinstance(reference, Mapping) else {"reference": reference})
+        responses, labels = [identified], [f"identified G(s) ({self.route} {self.fit} order {self.order})"]
+        for label, system in references.items():
+            system = as_lti(system, f"reference '{label}'")
+            responses.append(frd(freqresp(system, identified.omega), identified.omega, sample_time(system), str(label)))
+            labels.append(str(label))
+        return bode(responses, labels, ax)
+
+    def _plot_orders(self, criterion, ax):
+        from matplotlib.ticker import MaxNLocator
+
+        from ilcbase._plotting import Canvas, check_choice
+
+        rule = self.selection.get("rule")
+        criterion = criterion or (rule if rule in ("aic", "mdl", "fpe") else "aic")
+        check_choice(criterion, "criterion", ("aic", "mdl", "fpe"))
+        canvas = Canvas(ax, (2, 1))
+        fits, scores = canvas[0, 0], canvas[1, 0]
+        families = list(dict.fromkeys((r.route, r.fit) for r in self.rows))
+        for k, family in enumerate(families):
+            rows = sorted((r for r in self.rows if (r.route, r.fit) == family), key=lambda r: r.order)
+            orders, name, color = [r.order for r in rows], " ".join(family), f"C{k % 10}"
+            fits.plot(orders, [_nan(r.validation_fit) for r in rows], "o-", color=color, label=name)
+            fits.plot(orders, [_nan(r.estimation_fit) for r in rows], "x--", color=color, linewidth=0.8,
+                      label=f"{name} (estimation)")
+            scores.plot(orders, [_nan(getattr(r, criterion)) for r in rows], "o-", color=color, label=name)
+        row = self.selected
+        fits.plot([row.order], [row.validation_fit], "*", color="k", markersize=12,
+                  label=f"selected: {row.route} {row.fit} order {row.order}")
+        values = [r.validation_fit for r in self.rows if r.validation_fit is not None]
+        fits.set_ylim(bottom=max(min(values), min(0.0, max(values) - 100.0)) - 1.0, top=101.0)
+        fits.set_ylabel("fit (4.3), %")
+        scores.set_ylabel(criterion.upper())
+        if criterion == "fpe":
+            scores.set_yscale("log")
+        scores.set_xlabel("order n")
+        scores.xaxis.set_major_locator(MaxNLocator(integer=True))
+        return canvas.finish(title=f"order sweep of '{self.estimation}' (validation on '{self.validation_record}')")
+
 
 def _percent(fit: float | None) -> str:
     return f"{fit:>10.4f}" if fit is not None else f"{'diverges':>10}"
+
+
+_FRD_SYSTEMS = ("plant", "discrete", "closed_loop")
+_FRD_NAMES = {"plant": "G(s)", "discrete": "G(z)", "closed_loop": "T"}
+
+
+def _nan(value: float | None) -> float:
+    return math.nan if value is None else value
+
+
+def _uncertainty_grid() -> np.ndarray:
+    low, high, points = UNCERTAINTY_GRID
+    return np.logspace(math.log10(low), math.log10(high), points)
 
 
 def record_controller(record: Record, parse=None):

@@ -68,6 +68,26 @@ class SetpointFollowing:
         return cls(data["fit"], np.asarray(data["yhat"], float), data["record"], np.asarray(data["y"], float),
                    np.asarray(data["r"], float), float(data["dt"]))
 
+    def plot(self, *, ax=None):
+        """Measured and simulated position over the set-point, and their difference (cf. thesis figs. 4.4/4.5).
+
+        Parameters
+        ----------
+        ax : array of 2 x 1 matplotlib Axes, optional
+            Axes to draw into; default a new figure.
+
+        Returns
+        -------
+        control.ControlPlot
+            ``.axes`` (2 x 1: outputs, residual), ``.lines`` (the Line2D drawn, per axes), ``.figure``.
+        """
+        from ilcbase._plotting import fit_panels
+
+        t = self.dt * np.arange(self.y.size)
+        return fit_panels(ax, t, self.y, self.yhat, setpoint=self.r,
+                          model_label=f"set-point following, fit {self.fit:.2f} %", ylabel="position (deg)",
+                          title=f"validation on '{self.record}'")
+
 
 def setpoint_following(G, controller, record: Record, *, rails: tuple[float, float] | None = None,
                        friction: CoulombFriction | None = None) -> SetpointFollowing:
