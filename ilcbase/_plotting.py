@@ -111,10 +111,18 @@ def bode(responses: Sequence[Any], labels: Sequence[str], ax, *, title: str | No
 
     first = responses[0]
     canvas = Canvas(ax, (2 * first.noutputs, first.ninputs))
-    plot = control.bode_plot(list(responses), ax=canvas.axes, label=list(labels), title=title)
-    for a in plot.axes.flat:
+    plot = control.bode_plot(list(responses), ax=canvas.axes, title=title)
+    # labels are set on the lines afterwards: python-control 0.10.2's `label=` fails on non-square
+    # MIMO data (its label array is shaped inputs x outputs and indexed outputs x inputs), and a
+    # system's name may not hold a '.'
+    legends = np.empty(plot.axes.shape, dtype=object)
+    for index, a in np.ndenumerate(plot.axes):
+        for line, label in zip(plot.lines[index], labels):
+            line.set_label(str(label))
+        legend = plot.legend[index] if np.ndim(plot.legend) else plot.legend
+        legends[index] = None if legend is None else a.legend(loc="best", fontsize="small")
         a.grid(True, **_GRID)
-    return plot
+    return control.ControlPlot(plot.lines, plot.axes, plot.figure, legend=legends)
 
 
 def check_choice(value: str, name: str, choices: Iterable[str]) -> str:
