@@ -48,6 +48,11 @@ _REPLACED = {
                   "(see `ilc config --dump`; the thesis case: `ilc config --dump thesis`)",
     "identify.variant": "name the records of each link: [links.NAME] estimation = ..., validation = ...",
     "simulate.links": "list \"simulate\" in case.stages or in a link's stages",
+    # one name per concept (issue 11): "omega" is a frequency grid everywhere
+    "simulate.omega": "renamed 'simulate.frequency' (the sine reference's frequency in rad/s); omega names "
+                      "frequency grids",
+    "design.check": "renamed 'design.omega_check' (the dense frequency grid LOW:HIGH:N of the reported peaks, "
+                    "`ilc design --omega-check`)",
 }
 BUNDLED_PREFIX = "ilcdata:"
 _PATH_KEYS = ("estimation", "validation", "truth")
@@ -129,8 +134,9 @@ def _merge_into(target: dict[str, Any], user: dict[str, Any], where: str, prefix
             if dotted in OPTIONAL:
                 target[key] = _optional(value, OPTIONAL[dotted], where, dotted)
                 continue
-            if dotted in _REPLACED:
-                raise ConfigError(f"{where}: '{dotted}' = {value!r} is no longer a key; {_REPLACED[dotted]}")
+            replaced = _REPLACED.get(dotted) or _REPLACED.get(_stage_key(dotted))
+            if replaced:
+                raise ConfigError(f"{where}: '{dotted}' = {value!r} is no longer a key; {replaced}")
             raise ConfigError(f"{where}: unknown key '{dotted}'{_suggestion(key, target, prefix)}")
         expected = target[key]
         if isinstance(expected, dict):
@@ -139,6 +145,12 @@ def _merge_into(target: dict[str, Any], user: dict[str, Any], where: str, prefix
             _merge_into(expected, value, where, prefix=f"{dotted}.")
             continue
         target[key] = _checked(value, expected, where, dotted)
+
+
+def _stage_key(dotted: str) -> str:
+    """'links.NAME.simulate.omega' -> 'simulate.omega': a link's stage table has the stage's keys."""
+    parts = dotted.split(".")
+    return ".".join(parts[2:]) if len(parts) > 3 and parts[0] == "links" else dotted
 
 
 def _free_table(value: Any, kind: type, where: str, dotted: str) -> dict[str, Any]:

@@ -36,7 +36,7 @@ from ilcbase.lti import freqresp
 from ilcbase.progress import status
 from robust import design_rilc
 
-from .options import frequency_grid, low_pass, system_file, weight
+from .options import frequency_grid, low_pass, renamed, system_file, weight
 
 from .main import EXIT_RP_NOT_ACHIEVED
 
@@ -54,7 +54,8 @@ def register(subparsers) -> None:
         "whose robust performance peak stays within --reduce-rtol of the full controller's.")
     parser.add_argument("plant", metavar="NOMINAL.json", help="nominal model Gn (nominal or plant artifact, model file)")
     parser.add_argument("--w1", default="thesis", metavar="SPEC",
-                        help="ILC filter W1: preset (thesis, unity, high) or TF text, e.g. '1/(0.09s+1)' (default thesis)")
+                        help="W1, performance weight and learning filter: preset (thesis, unity, high) or TF text, e.g. "
+                        "'1/(0.09s+1)' (default thesis)")
     parser.add_argument("--w2", default="tau=0.01,r0=0.5,rinf=2", metavar="SPEC",
                         help="uncertainty weight (5.10): 'tau=..,r0=..,rinf=..' or TF text (default the thesis's)")
     timebase = parser.add_mutually_exclusive_group()
@@ -67,10 +68,12 @@ def register(subparsers) -> None:
                         "(10 means 10/(s+10)), TF text or a model file")
     parser.add_argument("--omega", metavar="LOW:HIGH:N", help="D-K design grid, log-spaced (default: 40 points "
                         "per decade around the plant's and weights' dynamics); with --dt cut at the Nyquist frequency")
-    parser.add_argument("--check", metavar="LOW:HIGH:N",
-                        help="dense grid of the reported peaks (default 1e-3:1e5:3000; with --dt the grid is cut "
-                        "at the Nyquist frequency, which is added, and the default is the unit-circle image of a "
-                        "w-plane grid, 400 points per decade)")
+    parser.add_argument("--omega-check", metavar="LOW:HIGH:N",
+                        help="dense grid of the reported peaks (robust.design_rilc's omega_check; default "
+                        "1e-3:1e5:3000; with --dt the grid is cut at the Nyquist frequency, which is added, and the "
+                        "default is the unit-circle image of a w-plane grid, 400 points per decade)")
+    renamed(parser, "--check", "--omega-check", "the dense frequency grid LOW:HIGH:N of the reported peaks; "
+            "--check is `ilc config --check FILE`")
     parser.add_argument("--max-iterations", type=int, default=12, help="cap on D-K iterations (default 12)")
     parser.add_argument("--max-order", type=int, default=6, help="highest order of the reduction (default 6)")
     parser.add_argument("--reduce-rtol", type=float, default=0.02,
@@ -89,12 +92,12 @@ def run(args: argparse.Namespace) -> int:
     F = low_pass(args.filter, "--filter", inputs) if args.filter else None
     dt = _sample_time(args)
     omega = _design_grid(args.omega, dt)
-    check = _check_grid(args.check, dt)
+    check = _check_grid(args.omega_check, dt)
     design = design_rilc(Gn, W1, W2, dt=dt, filter=F, omega=omega, omega_check=check,
                          max_iterations=args.max_iterations, max_reduced_order=args.max_order,
                          reduce_rtol=args.reduce_rtol, callback=_progress)
     payload, arrays = _artifact(design)
-    config = {k: getattr(args, k) for k in ("w1", "w2", "filter", "omega", "check", "max_iterations",
+    config = {k: getattr(args, k) for k in ("w1", "w2", "filter", "omega", "omega_check", "max_iterations",
                                             "max_order", "reduce_rtol", "dt")}
     written = write_artifact(args.output, "controller", payload, arrays=arrays, inputs=inputs, config=config)
     _summary(design, written)
@@ -126,16 +129,16 @@ def _design_grid(text, dt):
 
 
 def _check_grid(text, dt):
-    """The --check grid; a digital design's ends at the Nyquist frequency (frequencies above it
+    """The --omega-check grid; a digital design's ends at the Nyquist frequency (frequencies above it
     alias onto lower ones), so a given range is cut there and the Nyquist frequency added."""
     if text is None:
-        return frequency_grid(_CHECK_DEFAULT, "--check") if dt is None else None
-    grid = frequency_grid(text, "--check", min_points=8)
+        return frequency_grid(_CHECK_DEFAULT, "--omega-check") if dt is None else None
+    grid = frequency_grid(text, "--omega-check", min_points=8)
     if dt is None:
         return grid
     nyquist = math.pi / dt
     if grid[0] >= nyquist:
-        raise ConfigError(f"--check {text!r}: starts above the Nyquist frequency {nyquist:.6g} rad/s of --dt {dt:g}")
+        raise ConfigError(f"--omega-check {text!r}: starts above the Nyquist frequency {nyquist:.6g} rad/s of --dt {dt:g}")
     return np.append(grid[grid < nyquist], nyquist)
 
 

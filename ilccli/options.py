@@ -1,7 +1,10 @@
 """Option values shared by the stage commands: systems from files, weights, filters, grids.
 
 One parser per kind of option, so ``--w1``, ``--filter`` or ``--omega`` mean the same thing
-in every command.
+in every command: ``--omega`` and ``--omega-check`` are frequency grids LOW:HIGH:N wherever
+they appear, ``--dt`` a sample time in seconds, ``--saturation`` a command limit in volts,
+``-o/--output`` where the command writes. An option renamed for that is refused with its new
+name (:func:`renamed`).
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ from ilcbase.artifacts import read_system
 from ilcbase.errors import ConfigError
 from robust import parse_weight
 
-__all__ = ["SYSTEM_KINDS", "WEIGHT_KINDS", "system_file", "weight", "low_pass", "frequency_grid", "count"]
+__all__ = ["SYSTEM_KINDS", "WEIGHT_KINDS", "system_file", "weight", "low_pass", "frequency_grid", "count", "renamed"]
 
 SYSTEM_KINDS = ("plant", "nominal", "model", "controller")
 WEIGHT_KINDS = ("model", "weight")
@@ -76,3 +79,16 @@ def count(option: str):
         return int(value)
 
     return parse
+
+
+def renamed(parser: argparse.ArgumentParser, old: str, new: str, meaning: str) -> None:
+    """Refuse an option of an earlier version with the name that replaced it.
+
+    The option is hidden from ``--help``; given, it ends the command as argparse's own errors
+    do (usage, the message, exit code 2), before any work.
+    """
+    class Renamed(argparse.Action):
+        def __call__(self, parser, namespace, values, option_string=None):
+            parser.error(f"{option_string} was renamed {new} ({meaning})")
+
+    parser.add_argument(old, action=Renamed, nargs="?", default=argparse.SUPPRESS, help=argparse.SUPPRESS)

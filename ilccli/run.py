@@ -118,7 +118,7 @@ def _design(name, link, log) -> Stage:
     return _command(f"{name}/design", log, des, [f"{name}/reduce"],
                     lambda c: [["design", _up(c, "reduce", "nominal"), "--w1", des["w1"], "--w2", des["w2"],
                                 "--max-iterations", des["max_iterations"], "--max-order", des["max_order"],
-                                "--reduce-rtol", des["reduce_rtol"], "--check", des["check"],
+                                "--reduce-rtol", des["reduce_rtol"], "--omega-check", des["omega_check"],
                                 "-o", c.directory / "controller.json"]], {"controller": "controller.json"},
                     inputs=inputs)
 
@@ -176,9 +176,13 @@ def _simulate(name, link, log) -> Stage:
     sim = {**link["simulate"], "dt": link["simulate"].get("dt", link.get("dt"))}
     runs = simulation_runs(link)
     first = next(iter(sim["w1"]))
-    common = ["--delta", sim["delta"], "--iterations", sim["iterations"], "--amplitude", sim["amplitude"],
-              "--omega", sim["omega"], "--duration", sim["duration"], "--dt", sim["dt"], "--seed", sim["seed"]]
+    reference = ["--reference", sim["reference"]] if sim["reference"] else \
+        ["--amplitude", sim["amplitude"], "--frequency", sim["frequency"], "--duration", sim["duration"]]
+    common = ["--delta", sim["delta"], "--iterations", sim["iterations"], *reference, "--dt", sim["dt"],
+              "--seed", sim["seed"]]
     inputs = {"truth": link["truth"]} if "truth" in runs else {}
+    if sim["reference"]:
+        inputs["reference"] = sim["reference"]   # a changed file reruns the stage
     inputs.update({f"w1-{k}": v for k, v in sim["w1"].items() if v.endswith(".json")})
 
     def commands(c):

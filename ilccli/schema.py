@@ -122,6 +122,32 @@ def _link(name, link, problem):
     _choice(link, "thesis_link", (0, 1, 2), prefix, problem)
     if "dt" in link:
         _positive(link, "dt", prefix, problem)
+    sim = link["simulate"]
+    if "simulate" in stages and sim["reference"]:
+        _reference(sim["reference"], f"{prefix}.simulate.reference", sim.get("dt", link.get("dt")), problem)
+
+
+def _reference(path, key, dt, problem):
+    """A reference file `ilc simulate --reference` reads, at the trials' sample time when known."""
+    from ilcbase.errors import DataError
+
+    from .simulate import read_reference
+
+    _file(path, key, problem, required=True)
+    try:
+        read_reference(path, dt)
+    except DataError as exc:
+        problem(key, path, f"a reference file: CSV with columns t (s) and y_d (deg) sampled at the trials' dt "
+                f"from t = 0 ({_first_line(exc)})")
+
+
+def _reference_samples(sim, dt) -> int:
+    """Samples per trial: the reference file's, or those of the sine's duration."""
+    if sim["reference"]:
+        from .simulate import read_reference
+
+        return read_reference(sim["reference"], None)[1].size
+    return int(sim["duration"] / dt) + 1
 
 
 def _file(path, key, problem, required=False):
@@ -154,9 +180,10 @@ def _design(table, prefix, problem):
     problem.check(_number(table["reduce_rtol"]) and 0 < table["reduce_rtol"] < 1, f"{prefix}.reduce_rtol",
                   table["reduce_rtol"], "a number between 0 and 1 (the tolerated relative rise of the mu peak)")
     try:
-        frequency_grid(table["check"], f"{prefix}.check", min_points=10)
+        frequency_grid(table["omega_check"], f"{prefix}.omega_check", min_points=10)
     except ConfigError as exc:
-        problem(f"{prefix}.check", table["check"], f"LOW:HIGH:N with 0 < LOW < HIGH, N >= 10 ({_first_line(exc)})")
+        problem(f"{prefix}.omega_check", table["omega_check"],
+                f"LOW:HIGH:N with 0 < LOW < HIGH, N >= 10 ({_first_line(exc)})")
 
 
 def _analyze(table, prefix, problem):
@@ -176,10 +203,10 @@ def _export(table, prefix, problem):
 
 
 def _simulate(table, prefix, problem):
-    for key in ("amplitude", "omega", "duration"):
+    for key in ("amplitude", "frequency", "duration"):
         _positive(table, key, prefix, problem)
-    problem.check(not table["reference"], f"{prefix}.reference", table["reference"],
-                  "\"\": `ilc simulate` cannot read a reference file yet; give amplitude, omega and duration")
+    if table["reference"]:
+        _reference(table["reference"], f"{prefix}.reference", None, problem)
     if "dt" in table:
         _positive(table, "dt", prefix, problem)
         problem.check(table["dt"] < table["duration"], f"{prefix}.dt", table["dt"],
@@ -244,7 +271,7 @@ def memory_estimate(config: dict[str, Any]) -> list[tuple[str, int]]:
             continue
         sim = link["simulate"]
         dt = sim.get("dt") or link.get("dt") or 0.004
-        samples = int(sim["duration"] / dt) + 1
+        samples = _reference_samples(sim, dt)
         estimates.append((f"links.{name}.simulate.iterations", 2 * 3 * 8 * sim["iterations"] * samples))
     ad = config["adaptive"]
     if ad["enabled"]:

@@ -11,6 +11,12 @@ sampler, with the exported learning law, and optionally the rig's encoder quanti
 ``--truth``, optionally a Monte Carlo over random Delta, and the command writes a "trials"
 artifact (for an export: ``digital`` true, the rig effects, and the limit of the digital loop).
 
+The reference y_d is the sine ``--amplitude`` sin(``--frequency`` t) over ``--duration`` s
+(sec. 5.5), or a file given to ``--reference`` (:func:`read_reference`: CSV with a header
+naming the columns ``t`` (s) and ``y_d`` (deg), sampled at the trial's sample time from t = 0;
+used as it is, never resampled). ``--frequency`` is the sine's frequency in rad/s; ``--omega``
+is a frequency grid in every other command, and here it is refused with the new name.
+
 Sizes are checked before any work: a trial of fewer than 20 samples is refused, a run whose
 trial records would not fit in memory is refused with the estimate, and a trial shorter than
 half a period of the reference gets a warning.
@@ -24,18 +30,26 @@ from pathlib import Path
 import math
 import sys
 
+import numpy as np
+
 from ilcbase.artifacts import decode_system, read_artifact, write_artifact
-from ilcbase.errors import ConfigError
+from ilcbase.errors import ConfigError, DataError
 from ilcbase.progress import status
 from ilc import HOLDS, check_memory, monte_carlo, robust_ilc, sine_reference, split_arrays
 from robust import DiscreteController, LearningLaw, learning_law, perturbed_plant
 
-from .options import count, low_pass, system_file, weight
+from .options import count, low_pass, renamed, system_file, weight
 
-__all__ = ["register", "run"]
+__all__ = ["register", "run", "read_reference", "REFERENCE_COLUMNS"]
 
 _MIN_SAMPLES = 20
 _DEFAULT_DT = 0.004
+# The sine of sec. 5.5 (y_d = 100 sin(0.1571 t) deg over 20 s) when no --reference is given.
+_SINE = {"amplitude": 100.0, "frequency": 0.1571, "duration": 20.0}
+REFERENCE_COLUMNS = ("t", "y_d")
+# A reference file's time steps may differ from the trial's dt by this much (relative): the
+# rounding of t printed with 9 significant digits.
+_DT_RTOL = 1e-6
 
 
 def register(subparsers) -> None:
@@ -56,10 +70,18 @@ def register(subparsers) -> None:
     parser.add_argument("--delta", type=float, default=0.5, help="scalar Delta of the true plant (default 0.5)")
     parser.add_argument("--truth", metavar="PLANT.json", help="true plant instead of (1 + delta W2) Gn, e.g. (4.5)")
     parser.add_argument("--iterations", type=count("--iterations"), default=30, help="number of trials (default 30)")
-    parser.add_argument("--dt", type=float, help="sample time in s (default 0.004; an export's own sample time)")
-    parser.add_argument("--duration", type=float, default=20.0, help="trial length in s (default 20)")
-    parser.add_argument("--amplitude", type=float, default=100.0, help="y_d amplitude in degrees (default 100)")
-    parser.add_argument("--omega", type=float, default=0.1571, help="y_d frequency in rad/s (default 0.1571)")
+    parser.add_argument("--dt", type=float, metavar="SECONDS", help="sample time in s (default: an export's own "
+                        "sample time, the --reference file's step, or 0.004)")
+    parser.add_argument("--reference", metavar="FILE.csv", help="y_d from a file instead of the sine: CSV with a "
+                        "header naming columns t (s) and y_d (deg), sampled at the trial's dt from t = 0 (not resampled)")
+    parser.add_argument("--duration", type=float, metavar="SECONDS",
+                        help=f"trial length of the sine reference in s (default {_SINE['duration']:g})")
+    parser.add_argument("--amplitude", type=float, metavar="DEG",
+                        help=f"amplitude of the sine reference in degrees (default {_SINE['amplitude']:g})")
+    parser.add_argument("--frequency", type=float, metavar="RAD_S",
+                        help=f"frequency of the sine reference in rad/s (default {_SINE['frequency']:g})")
+    renamed(parser, "--omega", "--frequency", "the sine reference's frequency in rad/s; --omega is a frequency "
+            "grid LOW:HIGH:N in the other commands")
     parser.add_argument("--hold", choices=HOLDS, default="zoh", help="hold of V and W1 (default zoh, the DAC)")
     parser.add_argument("--quantization", type=float, metavar="DEG", help="encoder resolution in degrees (an "
                         "export's digital loop only), e.g. 0.01")
@@ -76,15 +98,14 @@ def register(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     systems, inputs = _systems(args)
-    dt = _sizes(args, systems)
+    dt, yd, reference = _trial(args, systems, inputs)
     plant = systems["truth"] if systems["truth"] is not None else perturbed_plant(systems["Gn"], systems["W2"], args.delta)
-    t, yd = sine_reference(args.amplitude, args.omega, args.duration, dt)
     result = robust_ilc(plant, systems["C"], systems["W1"], yd, dt, args.iterations,
                         filter=systems["filter"], hold=args.hold, quantization=args.quantization, noise=args.noise,
                         saturation=args.saturation, seed=args.seed)
     payload, arrays = split_arrays(result.to_dict(), "trials")
     document = {"trials": payload, "delta": args.delta, "truth": args.truth is not None,
-                "plant": systems["Gn"], "w2": systems["W2"], "export": systems["export"]}
+                "plant": systems["Gn"], "w2": systems["W2"], "export": systems["export"], "reference": reference}
     if systems["export"]:
         document["learning"] = systems["W1"].to_dict()
     if args.monte_carlo:
@@ -97,26 +118,115 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _sizes(args, systems) -> float:
-    """The sample time, after the checks that need no work: samples per trial, memory, period."""
-    dt = args.dt if args.dt is not None else systems["dt"] or _DEFAULT_DT
+def _trial(args, systems, inputs) -> tuple[float, np.ndarray, dict]:
+    """Sample time, y_d and the artifact's description of it, after the checks that need no work."""
+    if args.reference:
+        given = [f"--{k}" for k in _SINE if getattr(args, k) is not None]
+        if given:
+            raise ConfigError(f"--reference '{args.reference}' gives y_d; {', '.join(given)} describe the sine it "
+                              "replaces: give one or the other")
+        # without --dt or an export's rate, the file's own step is the sample time
+        _, yd, dt = read_reference(args.reference, _sample_time(args, systems, None))
+        inputs["reference"] = args.reference
+        if abs(yd[0]) > 1e-9 * np.max(np.abs(yd)):
+            print(f"ilc simulate: warning: --reference '{args.reference}' starts at y_d(0) = {yd[0]:g} deg; the "
+                  "trials start from rest, so every trial begins with that error", file=sys.stderr)
+        _check_samples(yd.size, dt, args.iterations, f"--reference '{args.reference}'")
+        return dt, yd, {"file": str(args.reference), "samples": int(yd.size), "dt": dt}
+    sine = {k: _SINE[k] if getattr(args, k) is None else getattr(args, k) for k in _SINE}
+    dt = _sample_time(args, systems, _DEFAULT_DT)
+    if not (math.isfinite(sine["duration"]) and sine["duration"] > 0):
+        raise ConfigError(f"--duration {sine['duration']!r}: expected a positive trial length in seconds")
+    samples = int(round(sine["duration"] / dt)) + 1
+    _check_samples(samples, dt, args.iterations, f"a {sine['duration']:g} s trial")
+    frequency = sine["frequency"]
+    if frequency > 0 and sine["duration"] < 0.999 * math.pi / frequency:
+        print(f"ilc simulate: warning: the trial ({sine['duration']:g} s) is shorter than half a period of the "
+              f"reference ({math.pi / frequency:.4g} s at --frequency {frequency:g} rad/s): y_d only rises during a "
+              "trial and never comes back; was a longer --duration or a higher --frequency meant?", file=sys.stderr)
+    _, yd = sine_reference(sine["amplitude"], frequency, sine["duration"], dt)
+    return dt, yd, {"sine": sine}
+
+
+def _sample_time(args, systems, default):
+    dt = args.dt if args.dt is not None else systems["dt"] or default
+    if dt is None:
+        return None
     if not (math.isfinite(dt) and dt > 0):
         raise ConfigError(f"'dt' = {dt!r}: expected a finite sample time > 0 s")
     if systems["dt"] and not math.isclose(dt, systems["dt"], rel_tol=1e-12):
         raise ConfigError(f"--dt {dt:g}: '{args.controller}' was exported for dt = {systems['dt']:g} s and runs only "
                           "at that rate; omit --dt, or export at the rate you want")
-    if not (math.isfinite(args.duration) and args.duration > 0):
-        raise ConfigError(f"--duration {args.duration!r}: expected a positive trial length in seconds")
-    samples = int(round(args.duration / dt)) + 1
-    if samples < _MIN_SAMPLES:
-        raise ConfigError(f"--dt {dt:g} s leaves {samples} samples in a {args.duration:g} s trial; expected at least "
-                          f"{_MIN_SAMPLES} (dt <= {args.duration / (_MIN_SAMPLES - 1):.3g} s)")
-    check_memory(args.iterations, samples)
-    if args.omega > 0 and args.duration < 0.999 * math.pi / args.omega:
-        print(f"ilc simulate: warning: the trial ({args.duration:g} s) is shorter than half a period of the reference "
-              f"({math.pi / args.omega:.4g} s at --omega {args.omega:g} rad/s): y_d only rises during a trial and "
-              "never comes back; was a longer --duration or a higher --omega meant?", file=sys.stderr)
     return dt
+
+
+def _check_samples(samples: int, dt: float, iterations: int, what: str) -> None:
+    if samples < _MIN_SAMPLES:
+        raise ConfigError(f"--dt {dt:g} s leaves {samples} samples in {what}; expected at least {_MIN_SAMPLES}"
+                          + (f" (dt <= {(samples - 1) * dt / (_MIN_SAMPLES - 1):.3g} s)" if samples > 1 else ""))
+    check_memory(iterations, samples)
+
+
+def read_reference(path, dt: float | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+    """(t, y_d, dt) of a reference trajectory file for ``ilc simulate --reference``.
+
+    The file is CSV with a header row naming the columns ``t`` (s) and ``y_d`` (deg); other
+    columns are ignored. The samples must start at t = 0 and be uniform; with ``dt`` their step
+    must be ``dt`` (to 1e-6 relative). They are used as they are, not resampled: the trials run
+    at the samples, and an interpolated reference would be another reference than the file's.
+
+    Raises
+    ------
+    DataError
+        Naming the file, the row or column, the value and what was expected.
+    """
+    from pathlib import Path
+
+    path = Path(path)
+    name = f"reference '{path}'"
+    try:
+        lines = [line for line in path.read_text(encoding="utf-8-sig").splitlines() if line.strip()]
+    except FileNotFoundError:
+        raise DataError(f"{name}: file not found") from None
+    except UnicodeDecodeError as exc:
+        raise DataError(f"{name}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset {exc.start})") from None
+    header = [h.strip() for h in lines[0].split(",")] if lines else []
+    missing = [c for c in REFERENCE_COLUMNS if c not in header]
+    if missing:
+        raise DataError(f"{name}: no column {', '.join(map(repr, missing))}; the header has "
+                        f"{', '.join(header) or 'nothing'}; expected a header naming columns t (s) and y_d (deg)")
+    columns = [header.index(c) for c in REFERENCE_COLUMNS]
+    data = np.empty((len(lines) - 1, 2))
+    for row, line in enumerate(lines[1:], start=2):
+        fields = line.split(",")
+        if len(fields) != len(header):
+            raise DataError(f"{name}: line {row} has {len(fields)} fields; expected {len(header)} ({', '.join(header)})")
+        for j, (column, k) in enumerate(zip(REFERENCE_COLUMNS, columns)):
+            try:
+                data[row - 2, j] = float(fields[k])
+            except ValueError:
+                raise DataError(f"{name}: line {row}, column '{column}': {fields[k].strip()!r} is not a number") from None
+    return _checked_reference(name, data[:, 0], data[:, 1], dt)
+
+
+def _checked_reference(name, t, yd, dt):
+    if t.size < 2 or not (np.all(np.isfinite(t)) and np.all(np.isfinite(yd))):
+        what = f"{t.size} samples" if t.size < 2 else "non-finite values"
+        raise DataError(f"{name}: {what}; expected at least 2 finite samples of t and y_d")
+    step = np.diff(t)
+    typical = float(np.median(step))
+    if typical <= 0 or abs(t[0]) > _DT_RTOL * typical:
+        raise DataError(f"{name}: t starts at {t[0]:g} s with a typical step of {typical:g} s; expected "
+                        "t = 0, dt, 2 dt, ... (uniform samples from 0)")
+    off = np.abs(step - typical) > _DT_RTOL * typical
+    if off.any():
+        k = int(np.argmax(off))
+        raise DataError(f"{name}: the step from t = {t[k]:.9g} s (line {k + 2}) is {step[k]:.9g} s, the typical step "
+                        f"{typical:.9g} s; expected uniform samples")
+    if dt is not None and abs(typical - dt) > _DT_RTOL * dt:
+        raise DataError(f"{name}: sampled every {typical:.9g} s; the trials run at dt = {dt:g} s, and the reference is "
+                        "not resampled: write it at that sample time, or give --dt to match the file")
+    return t, yd, float((t[-1] - t[0]) / (t.size - 1)) if dt is None else float(dt)
 
 
 def _systems(args):

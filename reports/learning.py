@@ -42,7 +42,9 @@ def trial_caption(case: Case, link: str, variant: str) -> str:
 
 
 def reference_text(sim) -> str:
-    return f"y_d = {sim['amplitude']:g} sin({sim['omega']:g} t) deg over {sim['duration']:g} s"
+    if sim.get("reference"):
+        return f"y_d from the file {Path(sim['reference']).name}"
+    return f"y_d = {sim['amplitude']:g} sin({sim['frequency']:g} t) deg over {sim['duration']:g} s"
 
 
 def learning_section(case: Case) -> list[Section]:

@@ -32,14 +32,18 @@ def test_check_reports_unknown_key_with_exit_2(tmp_path, capsys):
     ("[simulate]\ndelta = 2", r"'simulate.delta' = 2.0; expected a number in \[-1, 1\]"),
     ("[design]\nreduce_rtol = 1.5", r"'design.reduce_rtol' = 1.5; expected a number between 0 and 1"),
     ('[design]\nw1 = "1/(0.09s+"', r"'design.w1' = '1/\(0.09s\+'; expected a weight"),
-    ('[design]\ncheck = "1:10:3"', r"'design.check' = '1:10:3'; expected LOW:HIGH:N"),
+    ('[design]\nomega_check = "1:10:3"', r"'design.omega_check' = '1:10:3'; expected LOW:HIGH:N"),
+    # one name per concept (issue 11, item 7): the old names are refused with the new ones
+    ('[design]\ncheck = "1:10:30"', r"'design.check' = '1:10:30' is no longer a key; renamed 'design.omega_check'"),
+    ("[simulate]\nomega = 0.2", r"'simulate.omega' = 0.2 is no longer a key; renamed 'simulate.frequency'"),
+    ("[links.x.simulate]\nomega = 0.2", r"'links.x.simulate.omega' = 0.2 is no longer a key; renamed 'simulate.frequency'"),
     ('[adaptive]\nvariants = ["sgn", "fast"]', r"'adaptive.variants' = \['sgn', 'fast'\]; expected some of 'sgn'"),
     ('[links.x]\nestimation = "nope.csv"\nvalidation = "nope.csv"', r"'links.x.estimation' = '.*nope.csv'; expected an existing file"),
     ('[links."a/b"]\nstages = ["design"]', r"'links.a/b' = 'a/b'; expected a link name"),
     ('[links.x]\nstages = ["reduce"]', r"'links.x.stages' = \['reduce'\]; expected 'identify' too: 'reduce' needs it"),
     ('[links.x.design]\nmax_iterations = 0', r"'links.x.design.max_iterations' = 0; expected an integer >= 1"),
     ('[links.x]\nsample = 1', r"unknown key 'links.x.sample'"),
-    ('[simulate]\nreference = "yd.csv"', r"'simulate.reference' = '.*yd.csv'; expected \"\": `ilc simulate` cannot read"),
+    ('[simulate]\nreference = "yd.csv"', r"'simulate.reference' = '.*yd.csv'; expected an existing file"),
 ])
 def test_check_refuses_values_out_of_range_or_choice(tmp_path, capsys, text, message):
     import re

@@ -91,7 +91,7 @@ def digital(tmp_path_factory):
     out = tmp_path_factory.mktemp("digital") / "controller.json"
     # coarse design and check grids keep the two D-K iterations and the reductions at a few seconds
     return out, main(["-q", "design", PLANT, *WEIGHTS, "--dt", "0.004", "--max-iterations", "2",
-                      "--omega", "1e-3:780:120", "--check", "1e-3:780:800", "-o", str(out)])
+                      "--omega", "1e-3:780:120", "--omega-check", "1e-3:780:800", "-o", str(out)])
 
 
 def test_design_for_the_digital_loop(digital):
@@ -144,3 +144,19 @@ def test_dt_and_continuous_exclude_each_other(tmp_path, capsys):
     assert main(["-q", "design", PLANT, "--dt", "-1", "-o", str(tmp_path / "c.json")]) == EXIT_ERROR
     assert "--dt -1.0: expected a positive sample time" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
+
+
+def test_the_old_name_of_the_check_grid_is_refused_with_the_new_one(tmp_path, capsys):
+    # issue 11, item 7: one name per concept; --omega and --omega-check are the design's two grids
+    with pytest.raises(SystemExit) as exc:
+        main(["design", PLANT, *WEIGHTS, "--check", "1e-3:1e5:300", "-o", str(tmp_path / "controller.json")])
+    assert exc.value.code == 2
+    assert "--check was renamed --omega-check (the dense frequency grid LOW:HIGH:N" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_check_grid_above_the_nyquist_frequency_is_refused(tmp_path, capsys):
+    out = tmp_path / "controller.json"
+    assert main(["design", PLANT, *WEIGHTS, "--dt", "0.004", "--omega-check", "1e3:1e5:300", "-o", str(out)]) == 2
+    assert "--omega-check '1e3:1e5:300': starts above the Nyquist frequency 785.398 rad/s of --dt 0.004" in capsys.readouterr().err
+    assert not out.exists()

@@ -44,12 +44,12 @@ w1 = "1/(0.2s+1)"
 orders = "3:6"
 [design]
 max_iterations = 2
-check = "1e-3:1e5:300"
+omega_check = "1e-3:1e5:300"
 [export]
 formats = "json,c"
 [simulate]
 amplitude = 20.0
-omega = 0.5
+frequency = 0.5
 duration = 6.0
 iterations = 3
 """

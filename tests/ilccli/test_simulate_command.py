@@ -149,8 +149,83 @@ def test_a_long_sample_time_and_a_long_reference_period(tmp_path, capsys):
     controller = str(ilcdata.path("thesis-controller.json"))
     assert main(["simulate", controller, *BARE, "--dt", "30", "-o", str(out)]) == 2
     assert "--dt 30 s leaves 2 samples in a 20 s trial; expected at least 20" in capsys.readouterr().err
-    assert main(["-q", "simulate", controller, *BARE, *SHORT, "--omega", "0.01", "-o", str(out)]) == 0
+    assert main(["-q", "simulate", controller, *BARE, *SHORT, "--frequency", "0.01", "-o", str(out)]) == 0
     assert "warning: the trial (2 s) is shorter than half a period of the reference (314.2 s" in capsys.readouterr().err
     assert main(["simulate", controller, *BARE, *SHORT, "--saturation", "10", "-o", str(tmp_path / "x.json")]) == 2
     assert "effects of the digital loop" in capsys.readouterr().err
     assert not (tmp_path / "x.json").exists()
+
+
+def _write_reference(path, t, yd, header="t,y_d,note"):
+    rows = [header] + [f"{float(a)!r},{float(b)!r},x" for a, b in zip(t, yd)]
+    path.write_text("\n".join(rows) + "\n")
+    return path
+
+
+def test_a_reference_file_gives_the_trials_of_the_sine_it_holds(tmp_path):
+    """--reference of the sine's own samples (repr keeps every bit) is the --frequency run."""
+    t, yd = sine_reference(100.0, 0.1571, 2.0, 0.004)
+    reference = _write_reference(tmp_path / "yd.csv", t, yd)
+    controller = str(ilcdata.path("thesis-controller.json"))
+    sine, from_file = tmp_path / "sine.json", tmp_path / "file.json"
+    assert main(["-q", "simulate", controller, *BARE, *SHORT, "-o", str(sine)]) == 0
+    assert main(["-q", "simulate", controller, *BARE, "--iterations", "4", "--reference", str(reference),
+                 "-o", str(from_file)]) == 0
+    a, b = read_trials(sine)[0], read_trials(from_file)[0]
+    np.testing.assert_array_equal(b.reference, yd)
+    np.testing.assert_allclose(b.rms, a.rms, rtol=1e-12)
+    artifact = read_artifact(from_file)
+    assert artifact.payload["reference"] == {"file": str(reference), "samples": t.size, "dt": 0.004}
+    assert read_artifact(sine).payload["reference"] == {"sine": {"amplitude": 100.0, "frequency": 0.1571,
+                                                                 "duration": 2.0}}
+    assert artifact.provenance["inputs"]["reference"]["sha256"]
+
+
+def test_a_reference_of_ones_own_sets_the_sample_time(tmp_path):
+    """A smooth point-to-point move sampled at 5 ms: the trials run at the file's step."""
+    dt = 0.005
+    t = np.arange(301) * dt
+    s = t / t[-1]
+    yd = 30.0 * s**3 * (10 - 15 * s + 6 * s**2)   # quintic rest-to-rest move, 0 -> 30 deg
+    reference = _write_reference(tmp_path / "move.csv", t, yd)
+    out = tmp_path / "trials.json"
+    controller = str(ilcdata.path("thesis-controller.json"))
+    assert main(["-q", "simulate", controller, *BARE, "--iterations", "3", "--reference", str(reference),
+                 "-o", str(out)]) == 0
+    trials = read_trials(out)[0]
+    assert trials.dt == dt and trials.errors.shape == (3, 301)
+    np.testing.assert_array_equal(trials.reference, yd)
+
+
+@pytest.mark.parametrize("rows, extra, message", [
+    ("time,y_d\n0,0\n0.004,1\n", [], "no column 't'; the header has time, y_d"),
+    ("t,y_d\n0,0\n0.004,a\n", [], "line 3, column 'y_d': 'a' is not a number"),
+    ("t,y_d\n0,0\n0.004\n", [], "line 3 has 1 fields; expected 2"),
+    ("t,y_d\n0.1,0\n0.104,1\n0.108,2\n", [], "t starts at 0.1 s"),
+    ("t,y_d\n0,0\n0.004,1\n0.009,2\n0.012,3\n", [], "the step from t = 0.004 s (line 3) is 0.005 s"),
+    ("t,y_d\n0,0\n0.004,1\n0.008,nan\n", [], "non-finite values"),
+    ("t,y_d\n" + "".join(f"{k * 0.004!r},{k}\n" for k in range(30)), ["--dt", "0.002"],
+     "sampled every 0.004 s; the trials run at dt = 0.002 s, and the reference is not resampled"),
+    ("t,y_d\n" + "".join(f"{k * 0.004!r},{k}\n" for k in range(10)), [], "leaves 10 samples in --reference"),
+    ("t,y_d\n" + "".join(f"{k * 0.004!r},{k}\n" for k in range(30)), ["--frequency", "1"],
+     "--frequency describe the sine it replaces: give one or the other"),
+])
+def test_a_bad_reference_file_exits_2_naming_the_file(tmp_path, capsys, rows, extra, message):
+    reference = tmp_path / "yd.csv"
+    reference.write_text(rows)
+    out = tmp_path / "trials.json"
+    code = main(["simulate", str(ilcdata.path("thesis-controller.json")), *BARE, "--iterations", "2",
+                 "--reference", str(reference), *extra, "-o", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and message in err, err
+    assert not out.exists()
+
+
+def test_the_old_name_of_the_reference_frequency_is_refused_with_the_new_one(tmp_path, capsys):
+    # issue 11, item 7: --omega is a frequency grid LOW:HIGH:N in every command
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", str(ilcdata.path("thesis-controller.json")), *BARE, "--omega", "0.2",
+              "-o", str(tmp_path / "trials.json")])
+    assert exc.value.code == 2
+    assert "--omega was renamed --frequency (the sine reference's frequency in rad/s" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
