@@ -111,7 +111,20 @@ def _controller_text(controller) -> str:
     if controller.get("type") == "pd":
         return (f"PD (4.2) with Kp = {controller['kp']:g}, Kd = {controller['kd']:g}, fc = {controller['fc']:g} rad/s, "
                 f"{controller.get('discretization', 'tustin')} at the rig's sample time")
+    if controller.get("type") == "lti":
+        return _lti_text(controller)
     return ", ".join(f"{k} = {v}" for k, v in controller.items())
+
+
+def _lti_text(controller) -> str:
+    """'LTI C(s) = TEXT, tustin at ...': the text the user gave (a transfer function or a model file)."""
+    text, discrete = controller.get("text", ""), bool(controller.get("system", {}).get("dt"))
+    if text.endswith((".json", ".mat")):
+        form = f"from the model file {Path(text).name}"
+    else:
+        form = f"{'C(z)' if discrete else 'C(s)'} = {text}" if text else f"of order {decode_system(controller['system']).poles().size}"
+    run = "run as it is" if discrete else f"{controller.get('discretization', 'tustin')} at the rig's sample time"
+    return f"LTI {form}, {run}"
 
 
 def polynomial(coefficients) -> str:

@@ -115,7 +115,9 @@ def test_the_report_names_the_links_records_and_reference_and_has_no_thesis_text
         assert f"{link}: closed-loop identification" in text
     assert "y_d = 20 sin(0.5 t) deg over 6 s" in text
     assert "elbow-truth.json" in text
-    assert text.count(LEAD_LAG) >= 2   # the summary's table and the identification's text name the controller
+    # the summary's table and the identification's text name the controller the elbow's rig ran
+    assert f"elbow elbow-estimation.csv elbow-validation.csv {LEAD_LAG} (tustin)" in text
+    assert f"elbow: controller during the experiments LTI C(s) = {LEAD_LAG}, tustin at the rig's sample time" in text
     found = [m for m in THESIS_MARKERS if m in text]
     assert not found, f"thesis-case text in a report of one's own rig: {found}"
     assert "Thesis vs this run" not in text
