@@ -40,8 +40,9 @@ def register(subparsers) -> None:
     parser.add_argument("plant", nargs="?", metavar="PLANT.json", help="plant artifact (kind plant or model)")
     parser.add_argument("--bundled", choices=BUNDLED, help="reduce a bundled thesis plant, (4.4) or (4.5)")
     parser.add_argument("--order", type=int, default=3, help="order of the nominal model (default 3, as the thesis)")
-    parser.add_argument("--method", choices=("spa", "truncate"), default="spa",
-                        help="spa: singular perturbation, exact DC gain (default); truncate: balanced truncation")
+    parser.add_argument("--method", choices=("spa", "truncate", "matchdc"), default="spa",
+                        help="spa: singular perturbation, exact DC gain (default; matchdc is MATLAB's name for it); "
+                        "truncate: balanced truncation")
     parser.add_argument("-o", "--output", default="out/nominal.json",
                         help="nominal artifact to write (default out/nominal.json)")
     parser.set_defaults(handler=run)

@@ -29,6 +29,16 @@ def test_bundled_plant_to_nominal_artifact(tmp_path, capsys):
     assert "Hankel singular values: 2.892" in printed and "relative difference" in printed
 
 
+def test_matchdc_is_matlabs_name_of_spa(tmp_path):
+    spa, matchdc = tmp_path / "spa.json", tmp_path / "matchdc.json"
+    for out, method in ((spa, "spa"), (matchdc, "matchdc")):
+        assert main(["-q", "reduce", "--bundled", "thesis-g2", "--method", method, "-o", str(out)]) == 0
+    assert read_artifact(matchdc).payload["method"] == "spa"   # the artifact names the method by one name
+    a, b = read_system(spa), read_system(matchdc)
+    np.testing.assert_array_equal(a.A, b.A)
+    np.testing.assert_array_equal(a.D, b.D)
+
+
 def test_plant_artifact_and_truncation(tmp_path):
     plant = tmp_path / "plant.json"
     write_artifact(plant, "plant", {"system": control.ss(ilcdata.load_model("thesis-g1"))})
