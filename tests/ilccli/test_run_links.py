@@ -10,6 +10,7 @@ mechanism."""
 
 import re
 import shutil
+from html import unescape
 from pathlib import Path
 
 import control
@@ -58,7 +59,7 @@ omega_check = "1e-3:1e5:300"
 formats = "json,c"
 [simulate]
 amplitude = 20.0
-frequency = 0.5
+frequency = 0.6
 duration = 6.0
 iterations = 3
 """
@@ -77,7 +78,7 @@ def _text(html: str) -> str:
     """The report's words: no SVG, no markup, and not the provenance's dump of every configuration key."""
     html = re.sub(r"<svg.*?</svg>", "", html, flags=re.S)
     html = html[:html.index('id="provenance"')]
-    return re.sub(r"\s+", " ", re.sub(r"<[^>]+>", " ", html))
+    return re.sub(r"\s+", " ", unescape(re.sub(r"<[^>]+>", " ", html)))
 
 
 def _elbow_rig(records: Path) -> None:
@@ -113,7 +114,7 @@ def test_the_report_names_the_links_records_and_reference_and_has_no_thesis_text
     for link in LINKS:
         assert f"{link}-estimation.csv" in text and f"{link}-validation.csv" in text
         assert f"{link}: closed-loop identification" in text
-    assert "y_d = 20 sin(0.5 t) deg over 6 s" in text
+    assert "y_d = 20 sin(0.6 t) deg over 6 s" in text
     assert "elbow-truth.json" in text
     # the summary's table and the identification's text name the controller the elbow's rig ran
     assert f"elbow elbow-estimation.csv elbow-validation.csv {LEAD_LAG} (tustin)" in text
