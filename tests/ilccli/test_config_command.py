@@ -82,3 +82,23 @@ def test_init_refuses_to_overwrite_and_bad_link_names(tmp_path, capsys):
     assert "exists; give --force" in capsys.readouterr().err
     assert main(["init", str(tmp_path / "x"), "--links", "base,../up"]) == 2
     assert "--links 'base,../up'" in capsys.readouterr().err
+
+
+def test_a_reference_file_in_the_configuration_is_resolved_and_read_when_checked(tmp_path, capsys):
+    """simulate.reference: relative to the file; read at the link's sample time by `ilc config --check`."""
+    (tmp_path / "yd.csv").write_text("t,y_d\n" + "".join(f"{k * 0.004!r},{k * 0.1!r}\n" for k in range(50)))
+    (tmp_path / "yd-2ms.csv").write_text("t,y_d\n" + "".join(f"{k * 0.002!r},{k * 0.1!r}\n" for k in range(50)))
+    base = '[case]\nstages = ["identify", "reduce", "design", "simulate"]\n[links.elbow]\nestimation = "e.csv"\nvalidation = "e.csv"\n' \
+           'dt = 0.004\n'
+    (tmp_path / "e.csv").write_text("t,r,u,y\n")   # only its existence is checked here
+    good, bad = tmp_path / "good.toml", tmp_path / "bad.toml"
+    good.write_text(base + '[simulate]\nreference = "yd.csv"\n')
+    bad.write_text(base + '[links.elbow.simulate]\nreference = "yd-2ms.csv"\n')
+    capsys.readouterr()
+    assert main(["config", "--check", str(good)]) == 0
+    config = json.loads(capsys.readouterr().out)
+    assert config["links"]["elbow"]["simulate"]["reference"] == str(tmp_path.resolve() / "yd.csv")
+    assert main(["config", "--check", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "'links.elbow.simulate.reference' = '" in err and "yd-2ms.csv" in err
+    assert "sampled every 0.002 s; the trials run at dt = 0.004 s" in err

@@ -221,3 +221,38 @@ def test_sigint_leaves_finished_stages_and_the_next_run_resumes(tmp_path):
     assert status["link2/identify"] == "cached"
     assert (out / "report.html").exists()
     assert np.isfinite(read_artifact(out / "link2/design/controller.json").payload["mu_peak"])
+
+
+def test_a_configured_reference_file_reaches_the_simulation_stage(tmp_path):
+    """simulate.reference: the stage runs `ilc simulate --reference FILE` (not the sine's options)
+    and hashes the file as an input, so a changed reference reruns it."""
+    import io
+
+    import ilcdata
+    from ilc import read_trials
+    from ilcbase.artifacts import write_artifact
+    from ilccli.configuration import load_config
+    from ilccli.pipeline import StageContext
+    from ilccli.run import build_stages
+
+    (tmp_path / "yd.csv").write_text("t,y_d\n" + "".join(f"{k * 0.004!r},{float(10 * np.sin(k * 0.02))!r}\n"
+                                                         for k in range(120)))
+    (tmp_path / "e.csv").write_text("t,r,u,y\n")   # not read: only the simulation stage is run here
+    path = tmp_path / "rig.toml"
+    path.write_text('[case]\nstages = ["identify", "reduce", "design", "simulate"]\n[links.elbow]\n'
+                    'estimation = "e.csv"\nvalidation = "e.csv"\ndt = 0.004\n[simulate]\nreference = "yd.csv"\n'
+                    "iterations = 2\n")
+    stage = {s.name: s for s in build_stages(load_config(path), io.StringIO())}["elbow/simulate"]
+    assert stage.inputs["reference"] == str(tmp_path.resolve() / "yd.csv")
+    controller = tmp_path / "controller.json"
+    write_artifact(controller, "controller", {name: ilcdata.load_model(f"thesis-{model}") for name, model in
+                                              (("system", "controller"), ("plant", "g2r"), ("w1", "w1"),
+                                               ("w2", "w2"))} | {"filter": None})
+    directory = tmp_path / "elbow-simulate"
+    directory.mkdir()
+    context = StageContext("elbow/simulate", directory, stage.config, stage.inputs,
+                           {"elbow/design": {"controller": controller}})
+    outputs = stage.action(context)
+    trials, _ = read_trials(outputs["design"])
+    assert trials.errors.shape == (2, 120)
+    np.testing.assert_allclose(trials.reference, 10 * np.sin(np.arange(120) * 0.02), rtol=0, atol=1e-12)
