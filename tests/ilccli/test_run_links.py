@@ -5,8 +5,8 @@ The records of "base" and "shoulder" come from `ilc init --example` (sysid.Virtu
 third-order plants with DC gains 2.5 and 2 deg/V, PD control at 4 ms, 0.02 deg noise); "elbow"
 is a rig of this test's own: a third-order link of DC gain 4 deg/V that ran a lead-lag
 controller, given to the configuration as text (issue 11, acceptance). The configuration is small
-(orders 3-6, two D-K iterations, a 300-point check grid, three trials) so the run checks the
-mechanism."""
+(orders 3-6, two D-K iterations, a 300-point check grid, three trials; "shoulder" stops after
+the reduction) so the run checks the mechanism."""
 
 import re
 import shutil
@@ -40,6 +40,7 @@ controller = "2,0.05,40"
 estimation = "records/shoulder-estimation.csv"
 validation = "records/shoulder-validation.csv"
 controller = "2.5,0.05,40"
+stages = ["identify", "reduce"]
 [links.elbow]
 estimation = "records/elbow-estimation.csv"
 validation = "records/elbow-validation.csv"
@@ -129,6 +130,8 @@ def test_the_report_names_the_links_records_and_reference_and_has_no_thesis_text
     figures = {f for s in index["sections"] for f in s["figures"]}
     assert {f"fig-outputs-{link}" for link in LINKS} <= figures and "fig-rms-elbow" in figures
     assert not any("base" in f or "shoulder" in f for f in figures if "rms" in f)   # only elbow simulated
+    assert "fig-bode-shoulder" in figures and not any(f.startswith(("fig-dk-", "fig-controller-", "fig-design-"))
+                                                      for f in figures if f.endswith("-shoulder"))  # it stopped at reduce
 
 
 def test_per_link_settings_and_records_reach_the_stages(rig):
