@@ -11,7 +11,8 @@ from .classical import (
 )
 from .montecarlo import MonteCarloResult, monte_carlo, random_delta
 from .kinematics import ELBOWS, Workspace, dh_transform, end_effector, forward_kinematics, inverse_kinematics, jacobian
-from .trajectory import CartesianPath, JointReference, circle, joint_reference, sine_reference
+from .trajectory import (REFERENCE_COLUMNS, CartesianPath, JointReference, circle, joint_reference,
+                         read_reference, sine_reference)
 from .dynamics import (
     ArmParameters, coriolis_matrix, euler_lagrange_torque, gravity_vector, inertia_matrix, inertia_matrix_derivative,
     joint_acceleration, newton_euler_torque,
@@ -68,6 +69,8 @@ __all__ = [
     "circle",
     "joint_reference",
     "sine_reference",
+    "read_reference",
+    "REFERENCE_COLUMNS",
     "ArmParameters",
     "inertia_matrix",
     "inertia_matrix_derivative",

@@ -3,21 +3,29 @@
 - the robust ILC reference y_d = 100 sin(0.1571 t), t in [0, 20 s] (sec. 5.5);
 - the adaptive ILC circle x = 0.5 + 0.3 cos(w t), y = 0.3 sin(w t), w = 2 pi / T, T = 20 s
   (sec. 6.2), with joint references from inverse kinematics and exact derivatives
-  (q' = J^-1 p', q'' = J^-1 (p'' - J' q')) instead of numerical ones.
+  (q' = J^-1 p', q'' = J^-1 (p'' - J' q')) instead of numerical ones;
+- a reference of one's own from a file (:func:`read_reference`: CSV with columns t, y_d).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from ilcbase.errors import ConfigError
+from ilcbase.errors import ConfigError, DataError
 
 from ._checks import check_dt
 from .kinematics import inverse_kinematics, jacobian
 
-__all__ = ["CartesianPath", "JointReference", "sine_reference", "circle", "joint_reference"]
+__all__ = ["CartesianPath", "JointReference", "sine_reference", "read_reference", "REFERENCE_COLUMNS", "circle",
+           "joint_reference"]
+
+REFERENCE_COLUMNS = ("t", "y_d")
+# A reference file's time steps may differ from the trial's dt by this much (relative): the
+# rounding of t printed with 9 significant digits.
+_DT_RTOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -80,3 +88,63 @@ def _time(duration: float, dt: float) -> np.ndarray:
     if not duration > 0:
         raise ConfigError(f"'duration' = {duration!r}: expected a positive trial length in s")
     return np.arange(int(round(duration / dt)) + 1) * dt
+
+
+def read_reference(path, dt: float | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+    """(t, y_d, dt) of a reference trajectory file (``ilc simulate --reference``).
+
+    The file is CSV with a header row naming the columns ``t`` (s) and ``y_d`` (deg); other
+    columns are ignored. The samples must start at t = 0 and be uniform; with ``dt`` their step
+    must be ``dt`` (to 1e-6 relative). They are used as they are, not resampled: the trials run
+    at the samples, and an interpolated reference would be another reference than the file's.
+
+    Raises
+    ------
+    DataError
+        Naming the file, the row or column, the value and what was expected.
+    """
+    path = Path(path)
+    name = f"reference '{path}'"
+    try:
+        lines = [line for line in path.read_text(encoding="utf-8-sig").splitlines() if line.strip()]
+    except FileNotFoundError:
+        raise DataError(f"{name}: file not found") from None
+    except UnicodeDecodeError as exc:
+        raise DataError(f"{name}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset {exc.start})") from None
+    header = [h.strip() for h in lines[0].split(",")] if lines else []
+    missing = [c for c in REFERENCE_COLUMNS if c not in header]
+    if missing:
+        raise DataError(f"{name}: no column {', '.join(map(repr, missing))}; the header has "
+                        f"{', '.join(header) or 'nothing'}; expected a header naming columns t (s) and y_d (deg)")
+    columns = [header.index(c) for c in REFERENCE_COLUMNS]
+    data = np.empty((len(lines) - 1, 2))
+    for row, line in enumerate(lines[1:], start=2):
+        fields = line.split(",")
+        if len(fields) != len(header):
+            raise DataError(f"{name}: line {row} has {len(fields)} fields; expected {len(header)} ({', '.join(header)})")
+        for j, (column, k) in enumerate(zip(REFERENCE_COLUMNS, columns)):
+            try:
+                data[row - 2, j] = float(fields[k])
+            except ValueError:
+                raise DataError(f"{name}: line {row}, column '{column}': {fields[k].strip()!r} is not a number") from None
+    return _checked_reference(name, data[:, 0], data[:, 1], dt)
+
+
+def _checked_reference(name, t, yd, dt):
+    if t.size < 2 or not (np.all(np.isfinite(t)) and np.all(np.isfinite(yd))):
+        what = f"{t.size} samples" if t.size < 2 else "non-finite values"
+        raise DataError(f"{name}: {what}; expected at least 2 finite samples of t and y_d")
+    step = np.diff(t)
+    typical = float(np.median(step))
+    if typical <= 0 or abs(t[0]) > _DT_RTOL * typical:
+        raise DataError(f"{name}: t starts at {t[0]:g} s with a typical step of {typical:g} s; expected "
+                        "t = 0, dt, 2 dt, ... (uniform samples from 0)")
+    off = np.abs(step - typical) > _DT_RTOL * typical
+    if off.any():
+        k = int(np.argmax(off))
+        raise DataError(f"{name}: the step from t = {t[k]:.9g} s (line {k + 2}) is {step[k]:.9g} s, the typical step "
+                        f"{typical:.9g} s; expected uniform samples")
+    if dt is not None and abs(typical - dt) > _DT_RTOL * dt:
+        raise DataError(f"{name}: sampled every {typical:.9g} s; the trials run at dt = {dt:g} s, and the reference is "
+                        "not resampled: write it at that sample time, or give --dt to match the file")
+    return t, yd, float((t[-1] - t[0]) / (t.size - 1)) if dt is None else float(dt)

@@ -131,7 +131,7 @@ def _reference(path, key, dt, problem):
     """A reference file `ilc simulate --reference` reads, at the trials' sample time when known."""
     from ilcbase.errors import DataError
 
-    from .simulate import read_reference
+    from ilc import read_reference
 
     _file(path, key, problem, required=True)
     try:
@@ -144,7 +144,7 @@ def _reference(path, key, dt, problem):
 def _reference_samples(sim, dt) -> int:
     """Samples per trial: the reference file's, or those of the sine's duration."""
     if sim["reference"]:
-        from .simulate import read_reference
+        from ilc import read_reference
 
         return read_reference(sim["reference"], None)[1].size
     return int(sim["duration"] / dt) + 1

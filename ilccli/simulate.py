@@ -12,7 +12,7 @@ sampler, with the exported learning law, and optionally the rig's encoder quanti
 artifact (for an export: ``digital`` true, the rig effects, and the limit of the digital loop).
 
 The reference y_d is the sine ``--amplitude`` sin(``--frequency`` t) over ``--duration`` s
-(sec. 5.5), or a file given to ``--reference`` (:func:`read_reference`: CSV with a header
+(sec. 5.5), or a file given to ``--reference`` (:func:`ilc.read_reference`: CSV with a header
 naming the columns ``t`` (s) and ``y_d`` (deg), sampled at the trial's sample time from t = 0;
 used as it is, never resampled). ``--frequency`` is the sine's frequency in rad/s; ``--omega``
 is a frequency grid in every other command, and here it is refused with the new name.
@@ -33,23 +33,19 @@ import sys
 import numpy as np
 
 from ilcbase.artifacts import decode_system, read_artifact, write_artifact
-from ilcbase.errors import ConfigError, DataError
+from ilcbase.errors import ConfigError
 from ilcbase.progress import status
-from ilc import HOLDS, check_memory, monte_carlo, robust_ilc, sine_reference, split_arrays
+from ilc import HOLDS, check_memory, monte_carlo, read_reference, robust_ilc, sine_reference, split_arrays
 from robust import DiscreteController, LearningLaw, learning_law, perturbed_plant
 
 from .options import count, low_pass, renamed, system_file, weight
 
-__all__ = ["register", "run", "read_reference", "REFERENCE_COLUMNS"]
+__all__ = ["register", "run"]
 
 _MIN_SAMPLES = 20
 _DEFAULT_DT = 0.004
 # The sine of sec. 5.5 (y_d = 100 sin(0.1571 t) deg over 20 s) when no --reference is given.
 _SINE = {"amplitude": 100.0, "frequency": 0.1571, "duration": 20.0}
-REFERENCE_COLUMNS = ("t", "y_d")
-# A reference file's time steps may differ from the trial's dt by this much (relative): the
-# rounding of t printed with 9 significant digits.
-_DT_RTOL = 1e-6
 
 
 def register(subparsers) -> None:
@@ -165,68 +161,6 @@ def _check_samples(samples: int, dt: float, iterations: int, what: str) -> None:
         raise ConfigError(f"--dt {dt:g} s leaves {samples} samples in {what}; expected at least {_MIN_SAMPLES}"
                           + (f" (dt <= {(samples - 1) * dt / (_MIN_SAMPLES - 1):.3g} s)" if samples > 1 else ""))
     check_memory(iterations, samples)
-
-
-def read_reference(path, dt: float | None = None) -> tuple[np.ndarray, np.ndarray, float]:
-    """(t, y_d, dt) of a reference trajectory file for ``ilc simulate --reference``.
-
-    The file is CSV with a header row naming the columns ``t`` (s) and ``y_d`` (deg); other
-    columns are ignored. The samples must start at t = 0 and be uniform; with ``dt`` their step
-    must be ``dt`` (to 1e-6 relative). They are used as they are, not resampled: the trials run
-    at the samples, and an interpolated reference would be another reference than the file's.
-
-    Raises
-    ------
-    DataError
-        Naming the file, the row or column, the value and what was expected.
-    """
-    from pathlib import Path
-
-    path = Path(path)
-    name = f"reference '{path}'"
-    try:
-        lines = [line for line in path.read_text(encoding="utf-8-sig").splitlines() if line.strip()]
-    except FileNotFoundError:
-        raise DataError(f"{name}: file not found") from None
-    except UnicodeDecodeError as exc:
-        raise DataError(f"{name}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset {exc.start})") from None
-    header = [h.strip() for h in lines[0].split(",")] if lines else []
-    missing = [c for c in REFERENCE_COLUMNS if c not in header]
-    if missing:
-        raise DataError(f"{name}: no column {', '.join(map(repr, missing))}; the header has "
-                        f"{', '.join(header) or 'nothing'}; expected a header naming columns t (s) and y_d (deg)")
-    columns = [header.index(c) for c in REFERENCE_COLUMNS]
-    data = np.empty((len(lines) - 1, 2))
-    for row, line in enumerate(lines[1:], start=2):
-        fields = line.split(",")
-        if len(fields) != len(header):
-            raise DataError(f"{name}: line {row} has {len(fields)} fields; expected {len(header)} ({', '.join(header)})")
-        for j, (column, k) in enumerate(zip(REFERENCE_COLUMNS, columns)):
-            try:
-                data[row - 2, j] = float(fields[k])
-            except ValueError:
-                raise DataError(f"{name}: line {row}, column '{column}': {fields[k].strip()!r} is not a number") from None
-    return _checked_reference(name, data[:, 0], data[:, 1], dt)
-
-
-def _checked_reference(name, t, yd, dt):
-    if t.size < 2 or not (np.all(np.isfinite(t)) and np.all(np.isfinite(yd))):
-        what = f"{t.size} samples" if t.size < 2 else "non-finite values"
-        raise DataError(f"{name}: {what}; expected at least 2 finite samples of t and y_d")
-    step = np.diff(t)
-    typical = float(np.median(step))
-    if typical <= 0 or abs(t[0]) > _DT_RTOL * typical:
-        raise DataError(f"{name}: t starts at {t[0]:g} s with a typical step of {typical:g} s; expected "
-                        "t = 0, dt, 2 dt, ... (uniform samples from 0)")
-    off = np.abs(step - typical) > _DT_RTOL * typical
-    if off.any():
-        k = int(np.argmax(off))
-        raise DataError(f"{name}: the step from t = {t[k]:.9g} s (line {k + 2}) is {step[k]:.9g} s, the typical step "
-                        f"{typical:.9g} s; expected uniform samples")
-    if dt is not None and abs(typical - dt) > _DT_RTOL * dt:
-        raise DataError(f"{name}: sampled every {typical:.9g} s; the trials run at dt = {dt:g} s, and the reference is "
-                        "not resampled: write it at that sample time, or give --dt to match the file")
-    return t, yd, float((t[-1] - t[0]) / (t.size - 1)) if dt is None else float(dt)
 
 
 def _systems(args):

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from ilc.kinematics import end_effector, jacobian
-from ilc.trajectory import circle, joint_reference, sine_reference
-from ilcbase.errors import ConfigError
+from ilc.trajectory import circle, joint_reference, read_reference, sine_reference
+from ilcbase.errors import ConfigError, DataError
 
 
 def test_sine_reference_of_sec_5_5():
@@ -43,3 +43,18 @@ def test_trajectory_arguments():
 def test_duration_must_be_positive():
     with pytest.raises(ConfigError, match="'duration' = 0"):
         sine_reference(duration=0)
+
+
+def test_read_reference_returns_the_samples_of_the_file(tmp_path):
+    t, yd = sine_reference(20.0, 0.6, 2.0, 0.005)
+    path = tmp_path / "yd.csv"
+    # columns in any order, others ignored; t printed to 9 digits (the tolerance on the step)
+    path.write_text("y_d,t,u\n" + "".join(f"{float(y)!r},{s:.9g},0\n" for s, y in zip(t, yd)))
+    t2, yd2, dt = read_reference(path)
+    assert dt == pytest.approx(0.005, rel=1e-12) and t2.size == t.size
+    np.testing.assert_array_equal(yd2, yd)
+    assert read_reference(path, 0.005)[2] == 0.005
+    with pytest.raises(DataError, match=r"yd.csv': sampled every 0.005 s; the trials run at dt = 0.004 s"):
+        read_reference(path, 0.004)
+    with pytest.raises(DataError, match="file not found"):
+        read_reference(tmp_path / "none.csv")
