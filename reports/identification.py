@@ -121,8 +121,10 @@ def _lti_text(controller) -> str:
     text, discrete = controller.get("text", ""), bool(controller.get("system", {}).get("dt"))
     if text.endswith((".json", ".mat")):
         form = f"from the model file {Path(text).name}"
+    elif text:
+        form = f"{'C(z)' if discrete else 'C(s)'} = {text}"
     else:
-        form = f"{'C(z)' if discrete else 'C(s)'} = {text}" if text else f"of order {decode_system(controller['system']).poles().size}"
+        form = f"of order {decode_system(controller['system']).poles().size}"
     run = "run as it is" if discrete else f"{controller.get('discretization', 'tustin')} at the rig's sample time"
     return f"LTI {form}, {run}"
 

@@ -130,8 +130,8 @@ def test_the_report_names_the_links_records_and_reference_and_has_no_thesis_text
     figures = {f for s in index["sections"] for f in s["figures"]}
     assert {f"fig-outputs-{link}" for link in LINKS} <= figures and "fig-rms-elbow" in figures
     assert not any("base" in f or "shoulder" in f for f in figures if "rms" in f)   # only elbow simulated
-    assert "fig-bode-shoulder" in figures and not any(f.startswith(("fig-dk-", "fig-controller-", "fig-design-"))
-                                                      for f in figures if f.endswith("-shoulder"))  # it stopped at reduce
+    # the shoulder stopped after the reduction: its identification and reduction only
+    assert {f for f in figures if f.endswith("-shoulder")} == {"fig-outputs-shoulder", "fig-bode-shoulder"}
 
 
 def test_per_link_settings_and_records_reach_the_stages(rig):
