@@ -69,7 +69,7 @@ def test_robust_performance_not_achieved_is_flagged_and_can_fail_the_run(tmp_pat
 
 
 @pytest.mark.parametrize("extra, message", [
-    (["--check", "1e5:1e-3:3000"], "--check '1e5:1e-3:3000': expected 0 < LOW < HIGH"),
+    (["--omega-check", "1e5:1e-3:3000"], "--omega-check '1e5:1e-3:3000': expected 0 < LOW < HIGH"),
     (["--w2", "tau=0.01,r0=0.5"], "--w2"),
     (["--filter", "-10"], "--filter '-10': a cut-off frequency must be positive"),
 ])
