@@ -88,7 +88,7 @@ def test_a_reference_file_in_the_configuration_is_resolved_and_read_when_checked
     """simulate.reference: relative to the file; read at the link's sample time by `ilc config --check`."""
     (tmp_path / "yd.csv").write_text("t,y_d\n" + "".join(f"{k * 0.004!r},{k * 0.1!r}\n" for k in range(50)))
     (tmp_path / "yd-2ms.csv").write_text("t,y_d\n" + "".join(f"{k * 0.002!r},{k * 0.1!r}\n" for k in range(50)))
-    base = '[case]\nstages = ["identify", "reduce", "design", "simulate"]\n[links.elbow]\nestimation = "e.csv"\nvalidation = "e.csv"\n' \
+    base = '[case]\nstages = ["identify", "reduce", "design", "export", "simulate"]\n[links.elbow]\nestimation = "e.csv"\nvalidation = "e.csv"\n' \
            'dt = 0.004\n'
     (tmp_path / "e.csv").write_text("t,r,u,y\n")   # only its existence is checked here
     good, bad = tmp_path / "good.toml", tmp_path / "bad.toml"
