@@ -20,7 +20,7 @@ from ilcbase.artifacts import decode_system, encode_system
 from ilcbase.errors import ConfigError
 from ilcbase.lti import freqresp
 from ilcbase.progress import progress
-from robust import perturbed_plant
+from robust import perturbed_plant, tustin
 
 from ._checks import (
     check_choice,
@@ -37,6 +37,7 @@ from .sampled import HOLDS, digital_loop, finite_response, hold_equivalent, is_d
 __all__ = ["MonteCarloResult", "random_delta", "monte_carlo"]
 
 ORDERS = (0, 1, 2)
+UNCERTAINTY_SETS = ("continuous", "sampled")
 
 
 def random_delta(rng: np.random.Generator, order: int) -> tuple[control.TransferFunction, float]:
@@ -90,6 +91,8 @@ class MonteCarloResult:
         Peak of the sampled |W1 S_G| of each true loop (< 1 proves convergence).
     rtol : float
         Convergence tolerance used.
+    uncertainty : {"continuous", "sampled"}
+        The set the perturbations were drawn in (see :func:`monte_carlo`).
     fraction_converged, worst_final_rms, fraction_monotone : float
         Summary over the samples; ``worst_index`` is the sample with the largest final RMS.
     """
@@ -105,6 +108,7 @@ class MonteCarloResult:
     max_rise: np.ndarray
     contraction_peak: np.ndarray
     rtol: float
+    uncertainty: str = "continuous"
 
     @property
     def fraction_converged(self) -> float:
@@ -128,7 +132,7 @@ class MonteCarloResult:
             "seed": self.seed, "deltas": [encode_system(d) for d in self.deltas],
             "orders": self.orders, "norms": self.norms, "rms": self.rms, "stable": self.stable,
             "converged": self.converged, "monotone": self.monotone, "max_rise": self.max_rise,
-            "contraction_peak": self.contraction_peak, "rtol": self.rtol,
+            "contraction_peak": self.contraction_peak, "rtol": self.rtol, "uncertainty": self.uncertainty,
             "summary": {"samples": len(self.deltas), "fraction_converged": self.fraction_converged,
                         "worst_final_rms": self.worst_final_rms, "worst_index": self.worst_index,
                         "fraction_monotone": self.fraction_monotone},
@@ -142,13 +146,13 @@ class MonteCarloResult:
             rms=np.asarray(d["rms"], float), stable=np.asarray(d["stable"], bool),
             converged=np.asarray(d["converged"], bool), monotone=np.asarray(d["monotone"], bool),
             max_rise=np.asarray(d["max_rise"], float), contraction_peak=np.asarray(d["contraction_peak"], float),
-            rtol=float(d["rtol"]),
+            rtol=float(d["rtol"]), uncertainty=d.get("uncertainty", "continuous"),
         )
 
 
 def monte_carlo(nominal, controller, W1, W2, reference, dt: float, iterations: int = 30, *,
                 samples: int = 200, seed: int = 0, orders=ORDERS, filter=None, hold: str = "zoh",
-                rtol: float = 1e-3) -> MonteCarloResult:
+                rtol: float = 1e-3, uncertainty: str = "continuous") -> MonteCarloResult:
     """Robust ILC trials on ``samples`` random G = (1 + Delta W2) Gn, ||Delta||_inf <= 1.
 
     Parameters
@@ -168,6 +172,13 @@ def monte_carlo(nominal, controller, W1, W2, reference, dt: float, iterations: i
     rtol : float
         A sample has converged when its loop is stable and its last trial moved the error by
         at most ``rtol`` times RMS(e_1).
+    uncertainty : {"continuous", "sampled"}
+        "continuous": G = (1 + Delta W2) Gn in continuous time, between the DAC's hold and the
+        sampler. "sampled" (a discrete controller only): the set a design at the controller's
+        sample time covers (``robust.design_rilc(dt=...)`` designs in the w-plane):
+        G(z) = ZOH(Gn)(z) (1 + Delta(z) W2(z)) with Delta and W2 mapped by Tustin, so
+        ||Delta(z)||_inf = ||Delta||_inf <= 1. A W2 fitted to sampled models (``robust.ucover``
+        with ``dt``) bounds this set, not the continuous one.
     """
     reference, dt = check_reference(reference), check_dt(dt)
     K, N = check_iterations(iterations), check_iterations(samples, "samples")
@@ -180,8 +191,13 @@ def monte_carlo(nominal, controller, W1, W2, reference, dt: float, iterations: i
     orders = [int(o) for o in orders]
     if not orders or any(o not in ORDERS for o in orders):
         raise ConfigError(f"'orders' = {orders!r}: expected a non-empty selection of {ORDERS}")
+    check_choice(uncertainty, "uncertainty", UNCERTAINTY_SETS)
+    if uncertainty == "sampled" and not digital:
+        raise ConfigError("'uncertainty' = 'sampled' needs a discrete controller: the sampled set is that of a design "
+                          "at the controller's sample time")
     rng = np.random.default_rng(seed)
     draws = [random_delta(rng, orders[i % len(orders)]) for i in range(N)]
+    plant = _sampled_set(Gn, W2, dt) if uncertainty == "sampled" else (lambda delta: perturbed_plant(Gn, W2, delta))
     omega = np.logspace(-3, np.log10(np.pi / dt), 400)
     if digital:
         law = _learning(W1, dt)
@@ -191,15 +207,29 @@ def monte_carlo(nominal, controller, W1, W2, reference, dt: float, iterations: i
         W1 = check_learning_filter(W1)
         response = finite_response(W1, dt, reference.size, hold)
         learn, w1_d = (lambda u: response(u)[:, 0]), freqresp(hold_equivalent(W1, dt, hold), omega)[:, 0, 0]
-    rows = [_sample(perturbed_plant(Gn, W2, delta), C, F, learn, reference, dt, K, hold, omega, w1_d, rtol)
+    rows = [_sample(plant(delta), C, F, learn, reference, dt, K, hold, omega, w1_d, rtol)
             for delta, _ in progress(draws, desc="Monte Carlo", unit="Delta")]
     columns = list(zip(*rows))
     return MonteCarloResult(
         seed=int(seed), deltas=[d for d, _ in draws], orders=np.array([orders[i % len(orders)] for i in range(N)]),
         norms=np.array([n for _, n in draws]), rms=np.array(columns[0]), stable=np.array(columns[1]),
         converged=np.array(columns[2]), monotone=np.array(columns[3]), max_rise=np.array(columns[4]),
-        contraction_peak=np.array(columns[5]), rtol=float(rtol),
+        contraction_peak=np.array(columns[5]), rtol=float(rtol), uncertainty=uncertainty,
     )
+
+
+def _sampled_set(Gn, W2, dt):
+    """Delta -> ZOH(Gn) (1 + tustin(Delta) tustin(W2)): a member of the sampled uncertainty set."""
+    Gd, W2d = hold_equivalent(Gn, dt, "zoh"), tustin(W2, dt, name="W2")
+
+    def plant(delta):
+        dynamic = isinstance(delta, control.LTI) and np.asarray(control.poles(delta)).size
+        return perturbed_plant(Gd, W2d, tustin(delta, dt, name="delta") if dynamic else _gain(delta))
+    return plant
+
+
+def _gain(delta) -> float:
+    return float(np.real(control.dcgain(delta))) if isinstance(delta, control.LTI) else float(delta)
 
 
 def _sample(G, C, F, learn, reference, dt, K, hold, omega, w1_d, rtol):

@@ -225,7 +225,8 @@ def digital_loop(plant, controller, dt: float, n: int, *, filter=None) -> Sample
     Parameters
     ----------
     plant : TransferFunction or StateSpace
-        Continuous plant G.
+        Continuous plant G, or a plant already discrete at ``dt`` (a model of the samples:
+        used as it is).
     controller : StateSpace or TransferFunction
         Discrete controller with sample time ``dt`` (e.g. the exported sections'
         :func:`robust.sos_statespace`).
@@ -263,11 +264,21 @@ def digital_loop(plant, controller, dt: float, n: int, *, filter=None) -> Sample
 
 
 def _digital_closed_loop(plant, controller, dt, filter):
-    G = check_continuous_siso(plant, "plant")
     K = _digital_controller(controller, dt, filter)
-    Gd = hold_equivalent(G, dt, "zoh")
+    Gd = _sampled_plant(plant, dt)
     closed = _closed_loop(Gd, K)
     return control.ss(closed.A, closed.B, closed.C, closed.D, dt), (Gd, K)
+
+
+def _sampled_plant(plant, dt) -> control.StateSpace:
+    """The plant at the samples: the ZOH equivalent of a continuous plant, or a plant already
+    discrete at ``dt`` (a model of the samples, e.g. a perturbation of the ZOH nominal)."""
+    if is_discrete(plant):
+        G = as_statespace(check_siso(as_lti(plant, "plant"), "plant"), "plant")
+        if not math.isclose(sample_time(G), dt, rel_tol=1e-12):
+            raise ModelError(f"'plant' is discrete with dt = {G.dt}, but the controller runs at dt = {dt:g} s")
+        return G
+    return hold_equivalent(check_continuous_siso(plant, "plant"), dt, "zoh")
 
 
 def _digital_controller(controller, dt, filter) -> control.StateSpace:

@@ -87,6 +87,10 @@ def register(subparsers) -> None:
                         "loop only), e.g. 10")
     parser.add_argument("--monte-carlo", type=count("--monte-carlo"), metavar="N",
                         help="also run N random admissible Delta")
+    parser.add_argument("--uncertainty", choices=("continuous", "sampled"), help="the set of the Monte Carlo draws: "
+                        "'continuous' (1 + Delta W2) Gn, or 'sampled' ZOH(Gn) (1 + Delta W2) at the w-plane frequencies, "
+                        "the set a design at the export's sample time covers (default: sampled for an export of a "
+                        "digital design, else continuous)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the Monte Carlo draws (default 0)")
     parser.add_argument("-o", "--output", type=Path, default=Path("out/trials.json"), help="artifact to write (default out/trials.json)")
     parser.set_defaults(handler=run)
@@ -95,6 +99,7 @@ def register(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     systems, inputs = _systems(args)
     dt, yd, reference = _trial(args, systems, inputs)
+    uncertainty = _uncertainty(args, systems)
     plant = systems["truth"] if systems["truth"] is not None else perturbed_plant(systems["Gn"], systems["W2"], args.delta)
     result = robust_ilc(plant, systems["C"], systems["W1"], yd, dt, args.iterations,
                         filter=systems["filter"], hold=args.hold, quantization=args.quantization, noise=args.noise,
@@ -106,12 +111,21 @@ def run(args: argparse.Namespace) -> int:
         document["learning"] = systems["W1"].to_dict()
     if args.monte_carlo:
         mc = monte_carlo(systems["Gn"], systems["C"], systems["W1"], systems["W2"], yd, dt, args.iterations,
-                         samples=args.monte_carlo, seed=args.seed, filter=systems["filter"], hold=args.hold)
+                         samples=args.monte_carlo, seed=args.seed, filter=systems["filter"], hold=args.hold,
+                         uncertainty=uncertainty)
         mc_payload, mc_arrays = split_arrays(mc.to_dict(), "monte_carlo")
         document["monte_carlo"], arrays = mc_payload, {**arrays, **mc_arrays}
     path = write_artifact(args.output, "trials", document, arrays=arrays, inputs=inputs, config=_config(args))
     _summary(result, document.get("monte_carlo"), path)
     return 0
+
+
+def _uncertainty(args, systems) -> str:
+    """The Monte Carlo's set: a digital design covers the sampled set (it is designed in the w-plane)."""
+    if args.uncertainty == "sampled" and not systems["export"]:
+        raise ConfigError("--uncertainty sampled: expected an export artifact (EXPORT.json of `ilc export`); the "
+                          "sampled set is that of a digital controller at its sample time")
+    return args.uncertainty or ("sampled" if systems["designed_discrete"] else "continuous")
 
 
 def _trial(args, systems, inputs) -> tuple[float, np.ndarray, dict]:
@@ -183,7 +197,8 @@ def _systems(args):
     else:
         F = None if bare or payload.get("filter") is None else decode_system(payload["filter"], "field 'filter'")
     truth = system_file(args.truth, "--truth", inputs) if args.truth else None
-    return {"C": C, "Gn": Gn, "W1": W1, "W2": W2, "filter": F, "truth": truth, "export": False, "dt": None}, inputs
+    return {"C": C, "Gn": Gn, "W1": W1, "W2": W2, "filter": F, "truth": truth, "export": False, "dt": None,
+            "designed_discrete": False}, inputs
 
 
 def _exported(args, artifact, inputs) -> dict:
@@ -212,7 +227,7 @@ def _exported(args, artifact, inputs) -> dict:
     return {"C": discrete.implementation, "Gn": system_file(args.plant, "--plant", inputs) if args.plant else field("plant"),
             "W1": W1, "W2": weight(args.w2, "--w2", inputs) if args.w2 else field("w2"), "filter": F,
             "truth": system_file(args.truth, "--truth", inputs) if args.truth else None, "export": True,
-            "dt": discrete.dt}
+            "dt": discrete.dt, "designed_discrete": discrete.source == "discrete design"}
 
 
 _OPTIONS = {"plant": "--plant", "w1": "--w1", "w2": "--w2"}

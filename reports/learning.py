@@ -139,6 +139,13 @@ def _contraction_figure(link, runs, captions) -> Figure:
         Plot(magnitude_figure, (omega, curves), {"ylabel": "|W1 S_G|", "bound": 1.0}), key=f"fig-contraction-{link}")
 
 
+_UNCERTAINTY_SETS = {
+    "continuous": "on G = (1 + Delta W2) Gn in continuous time between the DAC's hold and the sampler",
+    "sampled": "on the set the digital design covers, G(z) = ZOH(Gn)(z) (1 + Delta W2) with Delta and W2 at the "
+               "w-plane frequency (2/T) tan(omega T/2), i.e. their Tustin images",
+}
+
+
 def _monte_carlo(link, runs) -> list:
     """Robustness beyond a single Delta: random admissible Delta (on the first run's W1)."""
     artifact = next((a for a in runs.values() if "monte_carlo" in a.payload), None)
@@ -151,7 +158,8 @@ def _monte_carlo(link, runs) -> list:
     series[f"worst, sample {s['worst_index']}"] = rms[s["worst_index"]]
     return [
         Paragraph(f"{link}, Monte Carlo: {s['samples']} random stable Delta with ||Delta||_inf <= 1 (scalars and "
-                  f"low-order dynamic ones, seed {mc['seed']}), each run for {rms.shape[1]} trials."),
+                  f"low-order dynamic ones, seed {mc['seed']}), each run for {rms.shape[1]} trials, "
+                  f"{_UNCERTAINTY_SETS[mc.get('uncertainty', 'continuous')]}."),
         Table(f"{link}: Monte Carlo summary", ("samples", "converged", "worst final RMS (deg)", "worst sample",
                                                 "monotone RMS"),
               ((str(s["samples"]), f"{100 * s['fraction_converged']:.1f} %", f"{s['worst_final_rms']:.4g}",

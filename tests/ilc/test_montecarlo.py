@@ -99,3 +99,37 @@ def test_the_exported_controller_runs_its_digital_loop_for_every_delta(thesis, t
     first = robust_ilc(perturbed_plant(thesis["Gn"], thesis["W2"], result.deltas[0]), exported.implementation, law,
                        yd, DT, 20)
     np.testing.assert_allclose(result.rms[0], first.rms, rtol=1e-10)
+
+
+def test_the_sampled_set_is_the_zoh_plant_perturbed_at_the_w_plane_frequencies(thesis, thesis_reference):
+    """uncertainty="sampled": G(z) = ZOH(Gn) (1 + Delta W2) with Delta and W2 read at the w-plane
+    frequency w = (2/T) tan(omega T/2) (their Tustin images on the unit circle), the set a design
+    at T covers; checked through each sample's contraction peak max |W1 S| on an independent grid
+    evaluation."""
+    from ilc.sampled import hold_equivalent
+    from robust import discretize, learning_law
+
+    exported, law = discretize(thesis["C"], DT), learning_law(thesis["W1"], DT)
+    yd = thesis_reference(DT)[:500]
+    result = monte_carlo(thesis["Gn"], exported.implementation, law, thesis["W2"], yd, DT, 3, samples=6, seed=2,
+                         uncertainty="sampled")
+    assert result.uncertainty == "sampled" and MonteCarloResult.from_dict(result.to_dict()).uncertainty == "sampled"
+    assert result.stable.all()
+    omega = np.logspace(-3, np.log10(np.pi / DT), 400)
+    w = 2 / DT * np.tan(omega * DT / 2)
+    Gd = freqresp(hold_equivalent(thesis["Gn"], DT), omega)[:, 0, 0]
+    C, W1 = freqresp(exported.implementation, omega)[:, 0, 0], freqresp(law.implementation, omega)[:, 0, 0]
+    W2 = freqresp(thesis["W2"], w)[:, 0, 0]
+    for delta, peak in zip(result.deltas, result.contraction_peak):
+        G = Gd * (1 + freqresp(delta, w)[:, 0, 0] * W2)
+        # same grid as the result's: agreement to rounding of two evaluations of one response
+        assert np.isclose(np.max(np.abs(W1 / (1 + G * C))), peak, rtol=1e-8)
+
+
+def test_the_sampled_set_needs_a_discrete_controller(thesis, thesis_reference):
+    with pytest.raises(ConfigError, match="'uncertainty' = 'sampled' needs a discrete controller"):
+        monte_carlo(thesis["Gn"], thesis["C"], thesis["W1"], thesis["W2"], thesis_reference(DT)[:100], DT, 2,
+                    samples=2, uncertainty="sampled")
+    with pytest.raises(ConfigError, match="'uncertainty'"):
+        monte_carlo(thesis["Gn"], thesis["C"], thesis["W1"], thesis["W2"], thesis_reference(DT)[:100], DT, 2,
+                    samples=2, uncertainty="other")

@@ -230,7 +230,6 @@ def test_a_configured_reference_file_reaches_the_simulation_stage(tmp_path):
 
     import ilcdata
     from ilc import read_trials
-    from ilcbase.artifacts import write_artifact
     from ilccli.configuration import load_config
     from ilccli.pipeline import StageContext
     from ilccli.run import build_stages
@@ -239,19 +238,21 @@ def test_a_configured_reference_file_reaches_the_simulation_stage(tmp_path):
                                                          for k in range(120)))
     (tmp_path / "e.csv").write_text("t,r,u,y\n")   # not read: only the simulation stage is run here
     path = tmp_path / "rig.toml"
-    path.write_text('[case]\nstages = ["identify", "reduce", "design", "simulate"]\n[links.elbow]\n'
+    path.write_text('[case]\nstages = ["identify", "reduce", "design", "export", "simulate"]\n[links.elbow]\n'
                     'estimation = "e.csv"\nvalidation = "e.csv"\ndt = 0.004\n[simulate]\nreference = "yd.csv"\n'
                     "iterations = 2\n")
     stage = {s.name: s for s in build_stages(load_config(path), io.StringIO())}["elbow/simulate"]
     assert stage.inputs["reference"] == str(tmp_path.resolve() / "yd.csv")
-    controller = tmp_path / "controller.json"
-    write_artifact(controller, "controller", {name: ilcdata.load_model(f"thesis-{model}") for name, model in
-                                              (("system", "controller"), ("plant", "g2r"), ("w1", "w1"),
-                                               ("w2", "w2"))} | {"filter": None})
+    from ilccli.main import main
+
+    # the trials run the export: the thesis controller exported at 4 ms
+    assert main(["-q", "export", str(ilcdata.path("thesis-controller.json")), "--dt", "0.004", "--plant",
+                 str(ilcdata.path("thesis-g2r.json")), "--w1", "thesis", "--w2", "tau=0.01,r0=0.5,rinf=2",
+                 "--format", "json", "-o", str(tmp_path / "export")]) == 0
     directory = tmp_path / "elbow-simulate"
     directory.mkdir()
     context = StageContext("elbow/simulate", directory, stage.config, stage.inputs,
-                           {"elbow/design": {"controller": controller}})
+                           {"elbow/export": {"export": tmp_path / "export.json"}})
     outputs = stage.action(context)
     trials, _ = read_trials(outputs["design"])
     assert trials.errors.shape == (2, 120)

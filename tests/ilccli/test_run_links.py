@@ -119,14 +119,15 @@ def test_the_report_names_the_links_records_and_reference_and_has_no_thesis_text
     assert "elbow-truth.json" in text
     # the summary's table and the identification's text name the controller the elbow's rig ran
     assert f"elbow elbow-estimation.csv elbow-validation.csv {LEAD_LAG} (tustin)" in text
-    assert f"elbow: controller during the experiments LTI C(s) = {LEAD_LAG}, tustin at the rig's sample time" in text
+    said = f"controller during the experiments LTI C(s) = {LEAD_LAG}, tustin at the rig's sample time"
+    assert re.search(r"elbow: records [^;]*; " + re.escape(said), text)
     found = [m for m in THESIS_MARKERS if m in text]
     assert not found, f"thesis-case text in a report of one's own rig: {found}"
     assert "Thesis vs this run" not in text
     index = read_artifact(out / "report.json").payload
     anchors = [s["anchor"] for s in index["sections"]]
     assert anchors == ["summary", "identification", "reduction", "design", "robust-performance",
-                       *(f"digital-{link}" for link in LINKS), "learning-elbow", "provenance"]
+                       "digital-base", "digital-elbow", "learning-elbow", "provenance"]   # the shoulder stops at reduce
     figures = {f for s in index["sections"] for f in s["figures"]}
     assert {f"fig-outputs-{link}" for link in LINKS} <= figures and "fig-rms-elbow" in figures
     assert not any("base" in f or "shoulder" in f for f in figures if "rms" in f)   # only elbow simulated

@@ -116,6 +116,22 @@ def test_an_export_is_simulated_in_its_digital_loop(tmp_path, export_path):
     assert read_artifact(out).payload["export"] is True
 
 
+def test_the_monte_carlo_set_of_an_export(tmp_path, export_path, capsys):
+    """A Tustin export of a continuous design draws in the continuous set by default; --uncertainty
+    sampled draws in the set of a design at the export's rate; a controller artifact has no such set."""
+    runs = {}
+    for name, extra in (("default", []), ("sampled", ["--uncertainty", "sampled"])):
+        out = tmp_path / f"trials-{name}.json"
+        assert main(["-q", "simulate", str(export_path), *SHORT, "--monte-carlo", "2", *extra, "-o", str(out)]) == 0
+        runs[name] = read_artifact(out).payload["monte_carlo"]
+    assert runs["default"]["uncertainty"] == "continuous" and runs["sampled"]["uncertainty"] == "sampled"
+    out = tmp_path / "refused.json"
+    capsys.readouterr()
+    assert main(["simulate", str(ilcdata.path("thesis-controller.json")), *BARE, *SHORT, "--monte-carlo", "2",
+                 "--uncertainty", "sampled", "-o", str(out)]) == 2
+    assert "--uncertainty sampled: expected an export artifact" in capsys.readouterr().err and not out.exists()
+
+
 def test_rig_effects_are_recorded(tmp_path, export_path, capsys):
     out = tmp_path / "trials.json"
     assert main(["-q", "simulate", str(export_path), *SHORT, "--quantization", "0.01", "--noise", "0.02",
