@@ -62,8 +62,18 @@ def forward_kinematics(q, a1: float, a2: float, *, degrees: bool = True) -> np.n
 
 
 def end_effector(q, a1: float, a2: float, *, degrees: bool = True) -> np.ndarray:
-    """(x, y) of the end effector, the first two entries of T_0^2's last column."""
-    return forward_kinematics(q, a1, a2, degrees=degrees)[..., :2, 3]
+    """(x, y) of the end effector, the first two entries of T_0^2's last column, shape q.shape[:-1] + (2,).
+
+    In closed form, x = a1 cos q1 + a2 cos(q1 + q2), y = a1 sin q1 + a2 sin(q1 + q2) (thesis
+    sec. 2.2): the product of the 4x4 DH matrices gives the same numbers to rounding, but
+    building them per sample was 30 % of a compiled adaptive ILC run.
+    """
+    q = _angles(q, degrees)
+    q1, q12 = q[..., 0], q[..., 0] + q[..., 1]
+    xy = np.empty(q.shape)
+    xy[..., 0] = a1 * np.cos(q1) + a2 * np.cos(q12)
+    xy[..., 1] = a1 * np.sin(q1) + a2 * np.sin(q12)
+    return xy
 
 
 def inverse_kinematics(x, y, a1: float, a2: float, *, elbow: str = "up", degrees: bool = True) -> np.ndarray:

@@ -25,6 +25,14 @@ def test_forward_kinematics_is_the_closed_form_of_sec_2_2():
     np.testing.assert_allclose(T[:, 0, 0], np.cos(q12), atol=1e-15)
 
 
+def test_end_effector_in_closed_form_is_the_dh_product():
+    # any joint angles, several turns; metres of order 1, so 1e-12 m is rounding only
+    q = np.random.default_rng(3).uniform(-720.0, 720.0, size=(5, 200, 2))
+    np.testing.assert_allclose(end_effector(q, 0.74, 0.475), forward_kinematics(q, 0.74, 0.475)[..., :2, 3],
+                               rtol=0, atol=1e-12)
+    assert end_effector(q, 0.74, 0.475).shape == (5, 200, 2)
+
+
 @pytest.mark.parametrize("elbow, sign", [("up", -1), ("down", 1)])
 def test_inverse_kinematics_round_trips_the_thesis_circle(elbow, sign):
     path = circle(dt=0.01)
