@@ -8,6 +8,11 @@ of plain data, so a :class:`~reports.document.Plot` of it can be drawn in anothe
 Readable at a glance: legends sit below the axes, outside the data; reference curves (the
 thesis's models, set-points, bounds) are dashed or grey; measured data are markers and a
 model's output is a line, with the residual in a panel of its own.
+
+Light to draw (a report has some thirty figures, each saved as SVG and PDF): margins are fixed
+in inches (:func:`_place`) instead of matplotlib's constrained layout, which measured every
+text of a figure in an extra pass and was about half of the report's drawing time; log axes
+carry plain-text labels and no minor ticks; long curves are thinned to what a page shows.
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
+from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullLocator
 
 __all__ = ["bode_figure", "magnitude_figure", "time_figure", "iteration_figure", "path_figure", "bar_figure",
            "fit_figure", "REFERENCE_PREFIX"]
@@ -58,7 +63,7 @@ def bode_figure(omega: np.ndarray, responses: Mapping[str, np.ndarray], title: s
 
     A response is an array on ``omega`` or an ``(omega, response)`` pair on its own grid.
     """
-    figure = Figure(figsize=(7.0, 5.6), layout="constrained")
+    figure = Figure(figsize=(7.0, 5.6))
     mag, phase = figure.subplots(2, 1, sharex=True)
     for label, value in responses.items():
         w, response = (value if isinstance(value, tuple) else (omega, value))
@@ -70,18 +75,18 @@ def bode_figure(omega: np.ndarray, responses: Mapping[str, np.ndarray], title: s
     phase.set_ylabel("phase (deg)")
     phase.set_xlabel("frequency (rad/s)")
     for ax in (mag, phase):
-        ax.grid(True, which="both", alpha=0.3)
+        ax.grid(True, alpha=0.3)
     if title:
         mag.set_title(title)
     _log_labels(mag, phase)
-    _legend(figure, mag)
+    _place(figure, _legend(figure, mag), title=bool(title))
     return figure
 
 
 def magnitude_figure(omega: np.ndarray, curves: Mapping[str, np.ndarray], *, ylabel: str,
                      bound: float | None = None, title: str = "") -> Figure:
     """Real-valued curves against log frequency (e.g. |W1 S| + |W2 T|), with an optional bound line."""
-    figure = Figure(figsize=_SIZE, layout="constrained")
+    figure = Figure(figsize=_SIZE)
     ax = figure.subplots()
     for label, value in curves.items():
         w, curve = _curve(omega, value)
@@ -94,7 +99,7 @@ def magnitude_figure(omega: np.ndarray, curves: Mapping[str, np.ndarray], *, yla
 def time_figure(t: np.ndarray, series: Mapping[str, np.ndarray], *, ylabel: str, title: str = "",
                 reference: str | None = None) -> Figure:
     """Signals against time on one axis; the series named ``reference`` is drawn dashed, in grey."""
-    figure = Figure(figsize=_SIZE, layout="constrained")
+    figure = Figure(figsize=_SIZE)
     ax = figure.subplots()
     for label, values in series.items():
         style = {"color": "0.45", "linestyle": "--", "linewidth": 1.0} if label == reference else {"linewidth": 1.0}
@@ -109,7 +114,7 @@ def fit_figure(t: np.ndarray, setpoint: np.ndarray, measured: np.ndarray, model:
     The residual panel is what makes a good fit readable: on the output's scale the two curves
     coincide.
     """
-    figure = Figure(figsize=(7.0, 5.0), layout="constrained")
+    figure = Figure(figsize=(7.0, 5.0))
     top, bottom = figure.subplots(2, 1, sharex=True, height_ratios=(2.2, 1))
     step = max(1, t.size // 400)
     top.plot(*_thin(t, setpoint), color="0.55", linestyle="--", linewidth=0.9, label="set-point r")
@@ -125,14 +130,14 @@ def fit_figure(t: np.ndarray, setpoint: np.ndarray, measured: np.ndarray, model:
         ax.grid(True, alpha=0.3)
     if title:
         top.set_title(title)
-    _legend(figure, top, bottom)
+    _place(figure, _legend(figure, top, bottom), title=bool(title))
     return figure
 
 
 def iteration_figure(series: Mapping[str, Sequence[float]], *, ylabel: str, log: bool = True,
                      title: str = "", legend: bool = True) -> Figure:
     """A norm (or other scalar) per iteration, iterations numbered from 1."""
-    figure = Figure(figsize=_SIZE, layout="constrained")
+    figure = Figure(figsize=_SIZE)
     ax = figure.subplots()
     many = len(series) > 8
     for label, values in series.items():
@@ -148,7 +153,7 @@ def iteration_figure(series: Mapping[str, Sequence[float]], *, ylabel: str, log:
 def path_figure(paths: Mapping[str, tuple[np.ndarray, np.ndarray]], *, title: str = "",
                 reference: str | None = None) -> Figure:
     """Planar paths (x, y) with equal axes, e.g. end-effector positions."""
-    figure = Figure(figsize=(5.6, 5.6), layout="constrained")
+    figure = Figure(figsize=(5.6, 5.6))
     ax = figure.subplots()
     for label, (x, y) in paths.items():
         style = {"color": "0.45", "linestyle": "--"} if label == reference else {}
@@ -159,11 +164,13 @@ def path_figure(paths: Mapping[str, tuple[np.ndarray, np.ndarray]], *, title: st
 
 def bar_figure(labels: Sequence[str], values: Sequence[float], *, ylabel: str, title: str = "") -> Figure:
     """One bar per label (e.g. seconds per stage)."""
-    figure = Figure(figsize=_SIZE, layout="constrained")
+    figure = Figure(figsize=_SIZE)
     ax = figure.subplots()
     ax.bar(range(len(values)), values)
     ax.set_xticks(range(len(values)), labels, rotation=45, ha="right", fontsize=8)
-    return _finish(figure, ax, None, ylabel, title, legend=False)
+    # rotated labels hang below the axes: about 0.7 of their length at 8 pt (0.06 in a character)
+    hanging = 0.06 * 0.71 * max((len(str(label)) for label in labels), default=0)
+    return _finish(figure, ax, None, ylabel, title, legend=False, below=0.2 + hanging)
 
 
 _SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
@@ -185,33 +192,34 @@ def _power_label(value: float, _position=None) -> str:
 
 
 def _log_labels(*axes) -> None:
-    """Plain-text labels on log axes, minor ticks (and grid lines) at 2 and 5 of each decade only:
-    every tick is a handful of artists, and eight decades of the default nine minor ticks made a
-    Bode plot take seconds to save."""
+    """Plain-text labels on log axes and no minor ticks (a grid line at each decade): every tick
+    is a handful of artists to lay out and draw in both formats, and eight decades of minor ticks
+    were a good part of a Bode plot's time."""
     for ax in axes:
         for axis in (ax.xaxis, ax.yaxis):
             if axis.get_scale() == "log":
+                axis.set_major_locator(LogLocator(base=10.0, numticks=12))
                 axis.set_major_formatter(FuncFormatter(_power_label))
-                axis.set_minor_locator(LogLocator(base=10.0, subs=(2.0, 5.0)))
-                axis.set_minor_formatter(NullFormatter())
+                axis.set_minor_locator(NullLocator())
 
 
-def _finish(figure: Figure, ax, xlabel: str | None, ylabel: str, title: str, legend: bool = True) -> Figure:
-    """Labels, a light grid (minor lines too on log axes), the legend below the axes, the title."""
+def _finish(figure: Figure, ax, xlabel: str | None, ylabel: str, title: str, legend: bool = True,
+            below: float | None = None) -> Figure:
+    """Labels, a light grid, the legend below the axes, the title, the margins."""
     _log_labels(ax)
     if xlabel:
         ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
-    ax.grid(True, which="both", alpha=0.3)
+    ax.grid(True, alpha=0.3)
     if title:
         ax.set_title(title)
-    if legend:
-        _legend(figure, ax)
+    rows = _legend(figure, ax) if legend else 0
+    _place(figure, rows, title=bool(title), below=below)
     return figure
 
 
-def _legend(figure: Figure, *axes) -> None:
-    """One legend for the figure, below the axes (outside the data), entries in columns."""
+def _legend(figure: Figure, *axes) -> int:
+    """One legend for the figure, below the axes (outside the data), entries in columns; its rows."""
     handles, labels = [], []
     for ax in axes:
         for handle, label in zip(*ax.get_legend_handles_labels()):
@@ -219,7 +227,26 @@ def _legend(figure: Figure, *axes) -> None:
                 handles.append(handle)
                 labels.append(label)
     if not labels:
-        return
+        return 0
     longest = max(len(label) for label in labels)
     columns = max(1, min(len(labels), 3 if longest < 28 else 2 if longest < 45 else 1))
-    figure.legend(handles, labels, loc="outside lower center", ncols=columns, fontsize=8, frameon=False)
+    figure.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 0.01), ncols=columns, fontsize=8,
+                  frameon=False, borderaxespad=0.2)
+    return -(-len(labels) // columns)
+
+
+# Margins in inches: the left one holds tick labels of up to about seven characters and the
+# y label; below the axes the tick labels and the x label; a legend row at 8 pt takes 0.19 in.
+_LEFT, _RIGHT, _TOP, _TITLE, _BELOW, _ROW, _GAP = 0.85, 0.2, 0.15, 0.3, 0.55, 0.19, 0.12
+
+
+def _place(figure: Figure, legend_rows: int, *, title: bool = False, below: float | None = None) -> None:
+    """Fixed margins around the axes (see :data:`_LEFT` ...), the legend's rows below them, and
+    a small gap between stacked axes (they share x, the upper one has no x label)."""
+    width, height = figure.get_size_inches()
+    bottom = (_BELOW if below is None else below) + legend_rows * _ROW + (0.1 if legend_rows else 0.0)
+    top = _TOP + (_TITLE if title else 0.0)
+    stacked = max(len(figure.axes), 1)
+    axes_height = (height - top - bottom - (stacked - 1) * _GAP) / stacked
+    figure.subplots_adjust(left=_LEFT / width, right=1 - _RIGHT / width, bottom=bottom / height,
+                           top=1 - top / height, hspace=_GAP / max(axes_height, 1e-3))

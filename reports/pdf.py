@@ -23,7 +23,8 @@ from typing import Mapping
 
 import matplotlib
 from fpdf import FPDF, FontFace
-from pypdf import PdfReader, PdfWriter, Transformation
+from pypdf import PdfReader, PdfWriter
+from pypdf.generic import ArrayObject, DecodedStreamObject, DictionaryObject, FloatObject, NameObject
 
 from ilcbase.artifacts import atomic_write
 
@@ -78,15 +79,35 @@ def write_pdf(document: Document, path: str | Path, drawings: Mapping[str, Drawi
 
 def _place_figures(data: bytes, placed, page_height: float) -> PdfWriter:
     """The fpdf2 document with each figure's PDF drawn into its box (fpdf2 mm from the top-left,
-    PDF points from the bottom-left)."""
+    PDF points from the bottom-left).
+
+    Each figure's page becomes a form XObject that the report's page draws scaled into the box
+    (``cm`` then ``Do``): the figure's content is copied as it is, not parsed (merging the pages
+    operator by operator was a third of the PDF's time).
+    """
     writer = PdfWriter(clone_from=PdfReader(io.BytesIO(data)))
-    for page, x, y, width, drawing in placed:
+    for number, (page, x, y, width, drawing) in enumerate(placed):
         figure = PdfReader(io.BytesIO(drawing.pdf)).pages[0]
         box = figure.mediabox
         scale = width / _PT / float(box.width)
         bottom = (page_height - y) / _PT - scale * float(box.height)
-        writer.pages[page - 1].merge_transformed_page(
-            figure, Transformation().translate(-float(box.left), -float(box.bottom)).scale(scale).translate(x / _PT, bottom))
+        name = NameObject(f"/IlcFigure{number}")
+        form = DecodedStreamObject()
+        form.set_data(figure.get_contents().get_data())
+        form.update({NameObject("/Type"): NameObject("/XObject"), NameObject("/Subtype"): NameObject("/Form"),
+                     NameObject("/BBox"): ArrayObject(FloatObject(float(v)) for v in box),
+                     NameObject("/Resources"): figure[NameObject("/Resources")].clone(writer)})
+        target = writer.pages[page - 1]
+        resources = target[NameObject("/Resources")].get_object()
+        if NameObject("/XObject") not in resources:
+            resources[NameObject("/XObject")] = DictionaryObject()
+        resources[NameObject("/XObject")].get_object()[name] = writer._add_object(form.flate_encode())
+        left, base = x / _PT - scale * float(box.left), bottom - scale * float(box.bottom)
+        draw = DecodedStreamObject()
+        draw.set_data(f"q {scale:.6f} 0 0 {scale:.6f} {left:.4f} {base:.4f} cm {name} Do Q".encode())
+        contents = target[NameObject("/Contents")]
+        parts = list(contents.get_object()) if isinstance(contents.get_object(), ArrayObject) else [contents]
+        target[NameObject("/Contents")] = ArrayObject([*parts, writer._add_object(draw)])
     return writer
 
 

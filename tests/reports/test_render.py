@@ -104,11 +104,32 @@ def test_each_figure_is_drawn_once_for_both_formats(monkeypatch):
     monkeypatch.setattr(Plot, "draw", counting)
     plots = [Figure(f"n{k}", Plot(iteration_figure, ({f"curve {k}": [1.0, 0.5]},), {"ylabel": "rms"}), key=f"f{k}")
              for k in range(2)]
-    drawn = render_figures(Document("t", "s", (Section("S", tuple(plots)),)))
+    drawn = render_figures(Document("t", "s", (Section("S", tuple(plots)),)), jobs=1)   # counted in this process
     assert [sorted(c) for c in calls] == [["curve 0"], ["curve 1"]]   # one draw per figure
     for drawing in drawn.values():
         assert drawing.svg.startswith("<svg") and drawing.pdf.startswith(b"%PDF")
         assert "<text" not in drawing.svg   # text as paths: no font needed to show it
+
+
+def test_a_pool_of_processes_draws_the_same_figures(document, drawings):
+    # the fixture drew them in a pool (jobs default to the cores); this process draws them alone
+    serial = render_figures(document, jobs=1)
+    assert list(serial) == list(drawings) == [f.key for f in document.figures]
+    for key, drawing in serial.items():
+        assert drawing.svg == drawings[key].svg   # ids salted by key, no dates: byte for byte
+        assert drawing.pdf == drawings[key].pdf
+
+
+def test_figures_have_no_minor_ticks_and_fixed_margins():
+    w = np.logspace(-1, 3, 50)
+    figure = Plot(bode_figure, (w, {"G": 1 / (1j * w + 1)}), {"title": "t"}).draw()
+    assert figure.get_layout_engine() is None   # margins set by the builder, no layout pass
+    for ax in figure.axes:
+        assert ax.xaxis.get_minorticklocs().size == 0
+        labels = ax.xaxis.get_major_formatter().format_ticks(ax.xaxis.get_majorticklocs())
+        assert "10\u00b2" in labels and not any("$" in label for label in labels)   # plain text, not mathtext
+    top = figure.axes[0].get_position()
+    assert 0 < top.x0 < 0.2 and 0.8 < top.x1 < 1 and top.y1 < 1
 
 
 @pytest.fixture(scope="module")
