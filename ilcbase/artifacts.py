@@ -39,6 +39,7 @@ import platform
 import re
 import tempfile
 import time
+import zipfile
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -299,7 +300,7 @@ def write_artifact(
     if arrays:
         npz_path = path.with_suffix(".npz")
         buffer = io.BytesIO()   # hashed as written, not read back: the hash is of our bytes
-        np.savez_compressed(buffer, **{k: np.asarray(v) for k, v in arrays.items()})
+        _write_npz(buffer, arrays)
         files.append((npz_path, buffer.getvalue()))
         document["arrays"] = {"file": npz_path.name, "sha256": hashlib.sha256(files[0][1]).hexdigest(),
                               "names": sorted(arrays)}
@@ -312,6 +313,26 @@ def write_artifact(
         remove_stale_temporaries(path.parent)
         _replace_together(files)
     return path
+
+
+# Arrays up to this size are deflated (fast level); longer ones, the recorded signals, are
+# stored: measured on the thesis run's arrays, zlib saved 9 % of their size for 15 s of CPU.
+_DEFLATE_BELOW = 1 << 20
+
+
+def _write_npz(buffer: io.BytesIO, arrays: Mapping[str, Any]) -> None:
+    """An ``.npz`` that :func:`numpy.load` reads, as :func:`numpy.savez` writes it, with
+    short arrays deflated at level 1 and long ones stored."""
+    with zipfile.ZipFile(buffer, "w", allowZip64=True) as archive:
+        for name, value in arrays.items():
+            array = np.asanyarray(value)
+            member = io.BytesIO()
+            np.lib.format.write_array(member, array, allow_pickle=False)
+            # a fixed date: the same arrays give the same bytes (and hash)
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            deflate = array.nbytes < _DEFLATE_BELOW
+            archive.writestr(info, member.getvalue(), compress_type=zipfile.ZIP_DEFLATED if deflate else zipfile.ZIP_STORED,
+                             compresslevel=1 if deflate else None)
 
 
 def _replace_together(files: list[tuple[Path, bytes]]) -> None:
@@ -479,9 +500,16 @@ def jsonable(value: Any) -> Any:
         return {"real": value.real, "imag": value.imag}
     if isinstance(value, os.PathLike):
         return os.fspath(value)
-    if isinstance(value, control.LTI):
+    if _is_lti(value):
         return encode_system(value)
     return value
+
+
+def _is_lti(value: Any) -> bool:
+    # by the class's module first: an isinstance check against control.LTI would load
+    # python-control in a command that defers it (ilccli.lazyimport) for a plain value
+    return (any(c.__module__.partition(".")[0] == "control" for c in type(value).__mro__)
+            and isinstance(value, control.LTI))
 
 
 def encode_array(array: np.ndarray) -> dict[str, Any]:

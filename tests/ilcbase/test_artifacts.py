@@ -203,3 +203,21 @@ def test_check_output_refuses_unusable_names(tmp_path, monkeypatch, output, mess
 def test_write_artifact_creates_missing_directories(tmp_path):
     path = write_artifact(tmp_path / "new" / "dir" / "a.json", "trials", {}, arrays={"e": np.ones(3)})
     assert read_artifact(path).array("e").sum() == 3.0
+
+
+def test_long_arrays_are_stored_short_ones_deflated_and_the_bytes_repeat(tmp_path):
+    import zipfile
+
+    rng = np.random.default_rng(1)
+    arrays = {"signal": rng.standard_normal(200_000), "norms": np.zeros(1000), "index": np.arange(5)}
+    first = write_artifact(tmp_path / "a.json", "trials", {}, arrays=arrays, created=None)
+    with zipfile.ZipFile(first.with_suffix(".npz")) as archive:
+        kinds = {info.filename: info.compress_type for info in archive.infolist()}
+    # 1.6 MB of float64 noise: deflate saves a few percent for seconds of CPU, so it is stored
+    assert kinds == {"signal.npy": zipfile.ZIP_STORED, "norms.npy": zipfile.ZIP_DEFLATED,
+                     "index.npy": zipfile.ZIP_DEFLATED}
+    art = read_artifact(first, "trials")
+    for name, value in arrays.items():
+        assert np.array_equal(art.array(name), value) and art.array(name).dtype == value.dtype
+    second = write_artifact(tmp_path / "b.json", "trials", {}, arrays=arrays, created=None)
+    assert first.with_suffix(".npz").read_bytes() == second.with_suffix(".npz").read_bytes()
