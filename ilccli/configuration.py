@@ -19,6 +19,8 @@ Ranges, choices and the memory a run needs are checked by :mod:`ilccli.schema`.
 from __future__ import annotations
 
 import difflib
+import hashlib
+import json
 import sys
 from copy import deepcopy
 from importlib import resources
@@ -32,7 +34,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
-__all__ = ["default_text", "default_config", "case_names", "case_text", "load_config", "merge_config",
+__all__ = ["default_text", "default_config", "case_names", "case_text", "load_config", "check_weights_once",
+           "merge_config",
            "LINK_STAGES", "STAGE_TABLES", "OPTIONAL", "BUNDLED_PREFIX"]
 
 # Stages run per link, in pipeline order, and the stage tables a link may override.
@@ -76,10 +79,11 @@ def case_text(name: str) -> str:
     return resources.files(__package__).joinpath("cases", f"{name}.toml").read_text(encoding="utf-8")
 
 
-def load_config(source: str | Path | None = None) -> dict[str, Any]:
+def load_config(source: str | Path | None = None, *, weights: bool = True) -> dict[str, Any]:
     """The checked configuration of a file, of a bundled case (by name), or of the thesis case (None).
 
-    The result has ``source`` (where it came from) beside the tables.
+    The result has ``source`` (where it came from) beside the tables. ``weights=False``: every
+    check but the weights' (see :func:`check_weights_once`).
     """
     from .schema import check_config
 
@@ -93,9 +97,31 @@ def load_config(source: str | Path | None = None) -> dict[str, Any]:
     _resolve_paths(config, base)
     for link in config["links"].values():
         _record_dt(link)
-    check_config(config, where)
+    check_config(config, where, weights=weights)
     config["source"] = where
     return config
+
+
+def check_weights_once(config: dict[str, Any], case_dir: Path) -> None:
+    """Check the weights of a configuration loaded with ``weights=False``, unless ``case_dir``
+    holds the mark that this configuration passed the checks with this code.
+
+    The mark (``.checked-config``, the SHA-256 of the configuration and of the toolkit's code)
+    is written after the checks pass; a cached rerun then starts without python-control.
+    """
+    from ilcbase.artifacts import atomic_write, jsonable
+
+    from .pipeline import code_fingerprint
+    from .schema import check_config
+
+    text = json.dumps(jsonable(config), sort_keys=True) + code_fingerprint()
+    digest = hashlib.sha256(text.encode()).hexdigest()
+    mark = Path(case_dir) / ".checked-config"
+    if mark.is_file() and mark.read_text(encoding="utf-8").strip() == digest:
+        return
+    check_config(config, config["source"])
+    with atomic_write(mark) as handle:   # creates the case directory once the checks passed
+        handle.write(digest + "\n")
 
 
 def _source(source) -> tuple[str, str, Path]:

@@ -32,7 +32,12 @@ import os
 for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_variable, "1")
 
-import argparse  # noqa: E402  (after the thread limits)
+from .lazyimport import defer  # noqa: E402  (after the thread limits)
+
+# before anything imports control, scipy or matplotlib: a stage loads them when it runs
+defer()
+
+import argparse  # noqa: E402
 import errno  # noqa: E402
 import importlib  # noqa: E402
 import logging  # noqa: E402

@@ -22,10 +22,10 @@ error in one line.
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import json
 import os
 import logging
-import sys
 import time
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -98,8 +98,8 @@ def code_fingerprint() -> str:
     """SHA-256 over the toolkit's Python sources, so editing the code invalidates the cache."""
     digest = hashlib.sha256(metadata.version("ilc-toolkit").encode())
     for package in _PACKAGES:
-        module = sys.modules.get(package) or __import__(package)
-        root = Path(module.__file__).parent
+        # located, not imported: a cached run need not load the stages' code
+        root = Path(importlib.util.find_spec(package).origin).parent
         for source in sorted(root.rglob("*.py")):
             digest.update(str(source.relative_to(root)).encode())
             digest.update(source.read_bytes())

@@ -25,7 +25,7 @@ from ilcbase.locks import case_lock
 from ilcbase.lti import freqresp
 from sysid.record import sidecar_path
 
-from .configuration import load_config
+from .configuration import check_weights_once, load_config
 from .pipeline import Stage, StageContext, run_pipeline
 
 __all__ = ["register", "run", "build_stages", "THESIS_MODELS"]
@@ -47,8 +47,9 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    config = load_config(args.config)
+    config = load_config(args.config, weights=False)
     case_dir = args.out or Path("out") / config["case"]["name"]
+    check_weights_once(config, case_dir)   # before anything is written; skipped if this configuration passed
     case_dir.mkdir(parents=True, exist_ok=True)
     # one run per case directory, from before the first file is written (issue 12)
     with case_lock(case_dir), _log_file(case_dir / "log.txt") as log:

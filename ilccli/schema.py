@@ -39,9 +39,14 @@ _RESERVED_VARIANTS = ("filter", "truth")
 _MEMORY_FRACTION = 0.5
 
 
-def check_config(config: dict[str, Any], where: str) -> None:
-    """Raise ConfigError for the first value out of range, choice, or memory."""
-    problem = _Problems(where)
+def check_config(config: dict[str, Any], where: str, *, weights: bool = True) -> None:
+    """Raise ConfigError for the first value out of range, choice, or memory.
+
+    ``weights=False`` leaves out whether each weight is a stable, proper system: building it
+    loads python-control (seconds), which a run whose stages are all cached need not
+    (:func:`ilccli.configuration.check_weights_once`).
+    """
+    problem = _Problems(where, weights)
     _case(config, problem)
     for table in ("identify", "reduce", "design", "analyze", "export", "simulate"):
         _STAGE_CHECKS[table](config[table], table, problem)
@@ -56,8 +61,9 @@ def check_config(config: dict[str, Any], where: str) -> None:
 class _Problems:
     """Raises the error for one key, naming where the configuration came from."""
 
-    def __init__(self, where: str):
+    def __init__(self, where: str, weights: bool = True):
         self.where = where
+        self.weights = weights
 
     def __call__(self, key: str, value: Any, expected: str):
         raise ConfigError(f"{self.where}: '{key}' = {value!r}; expected {expected}")
@@ -215,6 +221,8 @@ def _weight(spec, key, problem, low_pass=False):
     from .options import low_pass as parse_low_pass
     from .options import weight
 
+    if not problem.weights:
+        return
     try:
         (parse_low_pass if low_pass else weight)(spec, key)
     except ValueError as exc:   # ConfigError (syntax), ModelError (unstable, improper)

@@ -221,3 +221,22 @@ def test_sigint_leaves_finished_stages_and_the_next_run_resumes(tmp_path):
     assert status["link2/identify"] == "cached"
     assert (out / "report.html").exists()
     assert np.isfinite(read_artifact(out / "link2/design/controller.json").payload["mu_peak"])
+
+
+def test_a_cached_rerun_does_not_load_the_heavy_libraries(case, tmp_path):
+    from tests.ilccli.test_lazyimport import _probe
+
+    copy = tmp_path / "copy"
+    shutil.copytree(case, copy)
+    _, state = _probe("-q", "run", str(SMALL), "--out", str(copy))
+    assert set(_statuses(copy).values()) == {"cached"}
+    assert state == {"ran": [], "control_ss": False}   # not even to check the weights again
+
+
+def test_a_changed_weight_is_checked_again_on_a_cached_case(case, tmp_path, capsys):
+    copy = tmp_path / "copy"
+    shutil.copytree(case, copy)
+    config = tmp_path / "bad.toml"
+    config.write_text(SMALL.read_text() + '\n[links.link2.design]\nw1 = "1/(s-1)"\n')
+    assert main(["-q", "run", str(config), "--out", str(copy)]) == 2
+    assert "w1" in capsys.readouterr().err

@@ -1,0 +1,49 @@
+"""The command starts without the heavy libraries (issue 13, fast start): ``ilc --help`` and
+``ilc config --dump`` in a fresh interpreter leave python-control, scipy, matplotlib and cvxpy
+unloaded, and a deferred library works as usual once used."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+# Runs the command in this interpreter's process and prints what ran: deferred modules sit in
+# sys.modules without having run, so the check is on whether their code ran (python-control's
+# namespace has `ss` once it has) as well as on ilccli.lazyimport's own view.
+PROBE = """
+import json, sys
+from ilccli.main import main
+from ilccli.lazyimport import loaded
+try:
+    main(sys.argv[1:])
+except SystemExit:
+    pass
+ran = sorted(m for m in sys.modules if m.partition(".")[0] in ("control", "scipy", "matplotlib", "cvxpy") and loaded(m))
+control = sys.modules.get("control")
+print(json.dumps({"ran": ran, "control_ss": control is not None and "ss" in vars(control)}), file=sys.stderr)
+"""
+
+
+def _probe(*argv):
+    done = subprocess.run([sys.executable, "-c", PROBE, *argv], capture_output=True, text=True, timeout=120)
+    return done.stdout, json.loads(done.stderr.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("argv", [("--help",), ("config", "--dump")])
+def test_help_and_config_dump_do_not_load_the_heavy_libraries(argv):
+    out, state = _probe(*argv)
+    assert out.strip()   # the help or the configuration was printed
+    assert state == {"ran": [], "control_ss": False}
+
+
+def test_a_deferred_library_loads_when_used():
+    code = ("from ilccli.lazyimport import defer, loaded; defer()\n"
+            "import control, scipy.linalg\n"
+            "assert not loaded('control') and not loaded('scipy.linalg')\n"
+            "g = control.tf([1.0], [1.0, 1.0])\n"
+            "assert loaded('control') and loaded('scipy')\n"
+            "print(float(scipy.linalg.norm([3.0, 4.0])), g.poles()[0].real)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["5.0", "-1.0"]
