@@ -26,6 +26,8 @@ from ilcbase.lti import freqresp
 from sysid.record import sidecar_path
 
 from .configuration import check_weights_once, load_config
+from .options import count
+from .parallel import run_stages
 from .pipeline import Stage, StageContext, run_pipeline
 
 __all__ = ["register", "run", "build_stages", "THESIS_MODELS"]
@@ -43,7 +45,10 @@ def register(subparsers) -> None:
     parser.add_argument("config", nargs="?", metavar="CONFIG.toml|CASE",
                         help="configuration file or bundled case name (default: thesis)")
     parser.add_argument("--out", type=Path, metavar="DIR", help="case directory (default out/<case.name>)")
+    parser.add_argument("--jobs", type=count("--jobs"), metavar="N", help="processes for independent stages and the report's "
+                        "figures (default: the machine's cores; 1 runs everything in this process)")
     parser.set_defaults(handler=run)
+
 
 
 def run(args) -> int:
@@ -56,9 +61,9 @@ def run(args) -> int:
         logging.getLogger("ilc").info("ilc run %s -> %s", config["source"], case_dir)
         write_artifact(case_dir / "config.json", "config", config, config=config)
         stages = build_stages(config, log)
-        runs = run_pipeline(stages, case_dir)
+        runs = run_stages(stages, case_dir, jobs=args.jobs, log=log)
         _write_pipeline(case_dir, runs, config)
-        report = run_pipeline([_report_stage(runs, config)], case_dir)
+        report = run_pipeline([_report_stage(runs, config, args.jobs)], case_dir)
     files = {name: os.path.normpath(path) for name, path in report[0].outputs.items()}
     print(f"report: {files['html']}")
     print(f"        {files['pdf']}")
@@ -235,10 +240,12 @@ def _adaptive_stage(config, log) -> Stage:
         {v: f"adaptive-{v}.json" for v in ad["variants"]})
 
 
-def _report_stage(runs, config) -> Stage:
+def _report_stage(runs, config, jobs=None) -> Stage:
     def action(context: StageContext):
         from reports.build import build_report
+        from reports.render import set_jobs
 
+        set_jobs(jobs)
         case_dir = context.directory.parent
         files = build_report(case_dir)
         return {"html": files.html, "pdf": files.pdf, "index": files.index}
