@@ -54,7 +54,7 @@ from ilcbase.progress import set_quiet  # noqa: E402
 __all__ = ["main", "COMMANDS"]
 
 # Order is the order of the pipeline; it is also the order of `ilc --help`.
-COMMANDS: tuple[str, ...] = ("identify", "reduce", "analyze", "design", "export", "simulate", "adaptive", "report", "run", "config", "init")
+COMMANDS: tuple[str, ...] = ("identify", "reduce", "analyze", "design", "export", "simulate", "adaptive", "report", "run", "study", "config", "init")
 
 EXIT_OK = 0
 EXIT_BUG = 1
