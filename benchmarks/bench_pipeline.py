@@ -1,0 +1,105 @@
+"""The whole pipeline's wall and CPU time: ``ilc run --jobs 2`` against ``--jobs 1``, a cached rerun,
+``ilc --help`` (issue 13).
+
+    python benchmarks/bench_pipeline.py [--case thesis] [--jobs 2] [--keep DIR]
+
+Each run is a fresh process on a fresh case directory, both in the same session, so the ratio
+sees the same machine; CPU time is the children's (user + system, workers included) from
+``getrusage``. The toolkit's bytecode is compiled first (a pip install does the same; this
+environment may set PYTHONDONTWRITEBYTECODE, which would make every start compile ~100
+modules). The machine's load is printed before and after: on a shared machine the
+``--jobs`` ratio is bounded by the cores the other processes leave free.
+
+Targets (issue 13): ``--jobs 2`` >= 1.5x ``--jobs 1`` on wall time; first run's CPU <= 40 % of
+79 s; cached rerun < 1 s wall; ``ilc --help`` < 0.5 s wall (quiet machine). The two runs must
+produce the same artifacts (payloads compared with the case directory's name taken out).
+"""
+
+from __future__ import annotations
+
+import argparse
+import compileall
+import json
+import os
+import resource
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("ilcbase", "sysid", "robust", "ilc", "reports", "ilccli", "data")
+
+
+def timed(argv: list[str], env: dict) -> tuple[float, float]:
+    """(wall seconds, CPU seconds of the process and its children) of one command."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    subprocess.run(argv, check=True, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def payloads(case_dir: Path) -> dict[str, str]:
+    """Every stage artifact's payload (JSON text, the directory's name removed, timings taken
+    out: a D-K iteration records its seconds), by relative path."""
+    found = {}
+    for path in sorted(case_dir.glob("*/*/*.json")):
+        payload = _untimed(json.loads(path.read_text()).get("payload"))
+        found[str(path.relative_to(case_dir))] = json.dumps(payload).replace(str(case_dir), "CASE")
+    return found
+
+
+def _untimed(value):
+    if isinstance(value, dict):
+        return {k: _untimed(v) for k, v in value.items() if k != "seconds"}
+    if isinstance(value, list):
+        return [_untimed(v) for v in value]
+    return value
+
+
+def load() -> str:
+    return " ".join(f"{v:.2f}" for v in os.getloadavg())
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--case", default="thesis")
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--keep", type=Path, help="keep the case directories here")
+    args = parser.parse_args()
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    for package in PACKAGES:
+        compileall.compile_dir(ROOT / package, quiet=1)
+    ilc = [sys.executable, "-m", "ilccli"]
+    root = args.keep or Path(tempfile.mkdtemp(prefix="bench-pipeline-"))
+    print(f"load average before: {load()} (cores: {os.cpu_count()})")
+    helps = [timed([*ilc, "--help"], env)[0] for _ in range(5)]
+    print(f"ilc --help: best {min(helps):.2f} s, median {sorted(helps)[2]:.2f} s wall (target < 0.5 s)")
+    results = {}
+    for jobs in (1, args.jobs):
+        out = root / f"jobs{jobs}"
+        shutil.rmtree(out, ignore_errors=True)
+        results[jobs] = timed([*ilc, "-q", "run", args.case, "--out", str(out), "--jobs", str(jobs)], env)
+        print(f"ilc run {args.case} --jobs {jobs}: {results[jobs][0]:.1f} s wall, {results[jobs][1]:.1f} s CPU "
+              f"(load now {load()})")
+    (w1, c1), (wn, cn) = results[1], results[args.jobs]
+    print(f"--jobs {args.jobs} vs --jobs 1: wall ratio {w1 / wn:.2f}x (target >= 1.5x); first-run CPU {c1:.1f} s "
+          f"= {100 * c1 / 79:.0f} % of the 79 s measured for the issue (target <= 40 %)")
+    cached = [timed([*ilc, "-q", "run", args.case, "--out", str(root / f"jobs{args.jobs}")], env)[0]
+              for _ in range(3)]
+    print(f"cached rerun: best {min(cached):.2f} s, median {sorted(cached)[1]:.2f} s wall (target < 1 s)")
+    a, b = payloads(root / "jobs1"), payloads(root / f"jobs{args.jobs}")
+    differ = sorted(k for k in a if a[k] != b.get(k))
+    print(f"same run: {len(a)} artifacts compared, {len(differ)} differ{': ' + ', '.join(differ) if differ else ''}")
+    print(f"load average after: {load()}")
+    if args.keep is None:
+        shutil.rmtree(root, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
