@@ -110,6 +110,7 @@ def check_weights_once(config: dict[str, Any], case_dir: Path) -> None:
     is written after the checks pass; a cached rerun then starts without python-control.
     """
     from ilcbase.artifacts import atomic_write, jsonable
+    from ilcbase.locks import case_lock
 
     from .pipeline import code_fingerprint
     from .schema import check_config
@@ -120,7 +121,8 @@ def check_weights_once(config: dict[str, Any], case_dir: Path) -> None:
     if mark.is_file() and mark.read_text(encoding="utf-8").strip() == digest:
         return
     check_config(config, config["source"])
-    with atomic_write(mark) as handle:   # creates the case directory once the checks passed
+    mark.parent.mkdir(parents=True, exist_ok=True)   # once the checks passed
+    with case_lock(mark.parent), atomic_write(mark) as handle:   # not into a directory another run holds
         handle.write(digest + "\n")
 
 

@@ -68,7 +68,7 @@ def _deferred_class(lazy: type) -> type:
         # as the import system does: a package runs before its submodules
         parent = object.__getattribute__(self, "__dict__").get("__name__", "").rpartition(".")[0]
         if parent and not loaded(parent):
-            getattr(sys.modules[parent], "__doc__", None)
+            getattr(sys.modules.get(parent), "__doc__", None)
         return lazy.__getattribute__(self, attr)
 
     _DEFERRED[lazy] = type("DeferredModule", (lazy,), {"__getattribute__": __getattribute__})
