@@ -73,8 +73,8 @@ def _fail(context):
 def test_a_failing_stage_is_raised_after_the_others_and_its_dependants_do_not_start(tmp_path):
     stages = [Stage("a", _write("a")), Stage("b", _fail), Stage("c", _write("c"), needs=("b",)),
               Stage("d", _write("d"))]
-    with pytest.raises(RuntimeError, match="stage b breaks"):
-        run_stages(stages, tmp_path, jobs=2, announce=lambda line: None)
+    with pytest.raises(RuntimeError, match="stage b breaks"):   # three jobs: a, b and d start at once
+        run_stages(stages, tmp_path, jobs=3, announce=lambda line: None)
     assert (tmp_path / "a" / ".stamp.json").is_file() and (tmp_path / "d" / ".stamp.json").is_file()
     assert not (tmp_path / "b" / ".stamp.json").exists() and not (tmp_path / "c").exists()
     # the rerun keeps a and d and runs b again
