@@ -48,6 +48,18 @@ def table(out: Path) -> list:
     return json.loads((out / "study.json").read_text())["payload"]["table"]
 
 
+def compare(a: list, b: list, what: str) -> None:
+    """Whether two tables are equal; if not, the rows and columns that differ and by how much."""
+    if a == b:
+        print(f"tables equal ({what}): True")
+        return
+    print(f"tables equal ({what}): False")
+    for index, (x, y) in enumerate(zip(a, b)):
+        for key in x:
+            if x[key] != y[key]:
+                print(f"  row {index} {key}: {x[key]!r} vs {y[key]!r}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", type=int, default=8)
@@ -66,11 +78,11 @@ def main() -> None:
         times[workers] = run([*ilc, "--workers", str(workers), "--out", str(root / f"w{workers}")], env)
         print(f"  LocalCluster, {workers} worker(s): {times[workers]:.1f} s wall (load {os.getloadavg()[0]:.2f})")
     print(f"{args.workers} workers vs 1: {times[1] / times[args.workers]:.2f}x (target >= 1.7x)")
-    same = table(root / "w1") == table(root / f"w{args.workers}")
-    print(f"tables equal (1 vs {args.workers} workers): {same}")
+    compare(table(root / "w1"), table(root / f"w{args.workers}"), f"1 vs {args.workers} workers")
     if not args.no_serial:
         seconds = run([*ilc, "--scheduler", "serial", "--out", str(root / "serial")], env)
-        print(f"  serial: {seconds:.1f} s wall; table equal to the cluster's: {table(root / 'serial') == table(root / 'w1')}")
+        print(f"  serial: {seconds:.1f} s wall")
+        compare(table(root / "serial"), table(root / "w1"), "serial vs 1 worker")
     rows = table(root / "w1")
     print(f"mu over the grid {min(r['mu'] for r in rows):.4g}..{max(r['mu'] for r in rows):.4g}, "
           f"converged {sum(r['converged'] for r in rows)} of {len(rows)}")

@@ -59,6 +59,19 @@ def test_grid_points_and_the_table(serial):
     assert serial["summary"]["points"] == 4
 
 
+def _same_table(a, b):
+    """Equal rows: counts, flags and orders exactly; floats to 1e-9 relative (a design is a chain
+    of factorizations whose last bits may depend on memory alignment in the process that ran it)."""
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        assert x.keys() == y.keys()
+        for key in x:
+            if isinstance(x[key], float):
+                assert y[key] == pytest.approx(x[key], rel=1e-9), key
+            else:
+                assert x[key] == y[key], key
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -67,7 +80,7 @@ def _free_port() -> int:
 
 def test_a_local_cluster_gives_the_serial_table(study_file, serial, tmp_path):
     assert main(["-q", "study", str(study_file), "--workers", "2", "--out", str(tmp_path)]) == 0
-    assert read_artifact(tmp_path / "study.json", "study").payload["table"] == serial["table"]
+    _same_table(read_artifact(tmp_path / "study.json", "study").payload["table"], serial["table"])
 
 
 def test_a_separate_scheduler_and_worker_give_the_serial_table(study_file, serial, tmp_path):
@@ -87,7 +100,7 @@ def test_a_separate_scheduler_and_worker_give_the_serial_table(study_file, seria
                     break
             time.sleep(0.2)
         assert main(["-q", "study", str(study_file), "--scheduler", address, "--out", str(tmp_path)]) == 0
-        assert read_artifact(tmp_path / "study.json", "study").payload["table"] == serial["table"]
+        _same_table(read_artifact(tmp_path / "study.json", "study").payload["table"], serial["table"])
     finally:
         for process in (worker, scheduler):
             process.terminate()
