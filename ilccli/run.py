@@ -30,7 +30,9 @@ from ilcbase.locks import case_lock
 from ilcbase.lti import freqresp
 from sysid.record import sidecar_path
 
-from .configuration import load_config
+from .configuration import check_weights_once, load_config
+from .options import count
+from .parallel import run_stages
 from .pipeline import Stage, StageContext, run_pipeline
 
 __all__ = ["register", "run", "build_stages", "THESIS_MODELS"]
@@ -48,21 +50,25 @@ def register(subparsers) -> None:
     parser.add_argument("config", nargs="?", metavar="CONFIG.toml|CASE",
                         help="configuration file or bundled case name (default: thesis)")
     parser.add_argument("--out", type=Path, metavar="DIR", help="case directory (default out/<case.name>)")
+    parser.add_argument("--jobs", type=count("--jobs"), metavar="N", help="processes for independent stages and the report's "
+                        "figures (default: the machine's cores; 1 runs everything in this process)")
     parser.set_defaults(handler=run)
 
 
+
 def run(args) -> int:
-    config = load_config(args.config)
+    config = load_config(args.config, weights=False)
     case_dir = args.out or Path("out") / config["case"]["name"]
+    check_weights_once(config, case_dir)   # before anything is written; skipped if this configuration passed
     case_dir.mkdir(parents=True, exist_ok=True)
     # one run per case directory, from before the first file is written (issue 12)
     with case_lock(case_dir), _log_file(case_dir / "log.txt") as log:
         logging.getLogger("ilc").info("ilc run %s -> %s", config["source"], case_dir)
         write_artifact(case_dir / "config.json", "config", config, config=config)
         stages = build_stages(config, log)
-        runs = run_pipeline(stages, case_dir)
+        runs = run_stages(stages, case_dir, jobs=args.jobs, log=log)
         _write_pipeline(case_dir, runs, config)
-        report = run_pipeline([_report_stage(runs, config)], case_dir)
+        report = run_pipeline([_report_stage(runs, config, args.jobs)], case_dir)
     files = {name: os.path.normpath(path) for name, path in report[0].outputs.items()}
     print(f"report: {files['html']}")
     print(f"        {files['pdf']}")
@@ -309,10 +315,12 @@ def _adaptive_stage(config, log) -> Stage:
         {v: f"adaptive-{v}.json" for v in ad["variants"]})
 
 
-def _report_stage(runs, config) -> Stage:
+def _report_stage(runs, config, jobs=None) -> Stage:
     def action(context: StageContext):
         from reports.build import build_report
+        from reports.render import set_jobs
 
+        set_jobs(jobs)
         case_dir = context.directory.parent
         files = build_report(case_dir)
         return {"html": files.html, "pdf": files.pdf, "index": files.index}
