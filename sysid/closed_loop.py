@@ -140,14 +140,16 @@ def _inverse(C: control.StateSpace, d: float) -> control.StateSpace:
     return control.ss(A - B @ Cc / d, B / d, -Cc / d, 1.0 / d, C.dt)
 
 
-def _check_grid(T: control.StateSpace) -> np.ndarray:
+def _check_grid(T: control.StateSpace, *, decades: float = 3.0, points: int = 200) -> np.ndarray:
+    """Where a recovered plant is checked against its closed loop: ``decades`` below Nyquist up
+    to it for a discrete T, two decades below to one above its poles for a continuous one."""
     dt = sample_time(T)
     if dt:
-        return np.logspace(math.log10(1e-3 * math.pi / dt), math.log10(0.999 * math.pi / dt), 200)
+        return np.logspace(math.log10(10.0 ** -decades * math.pi / dt), math.log10(0.999 * math.pi / dt), points)
     p = np.abs(np.asarray(T.poles()))
     p = p[p > 0]
     low, high = (p.min(), p.max()) if p.size else (1.0, 1.0)
-    return np.logspace(math.log10(low) - 2, math.log10(high) + 1, 200)
+    return np.logspace(math.log10(low) - 2, math.log10(high) + 1, points)
 
 
 def _closed_loop_residual(G, C, T, omega) -> float:

@@ -42,6 +42,7 @@ from ilcbase.lti import as_statespace, freqresp, is_continuous, is_stable, sampl
 from ilcbase.progress import progress
 
 from .arx import MimoArxModel, arx_mimo_sweep, order_range
+from .closed_loop import _check_grid
 from .controller import PDController
 from .d2c import d2c
 from .fit import fit_percent
@@ -176,7 +177,7 @@ def indirect_mimo(T, C, *, rtol: float = _CANCEL_RTOL) -> MimoIndirectResult:
         raise ModelError("'C': C(inf) is singular, so C^-1 is improper; the indirect route needs a biproper "
                          "controller such as (4.2) on every channel")
     full = _positive_identity_feedback(Ts) * _inverse(Cs)
-    omega = _check_grid(Ts)
+    omega = _check_grid(Ts, decades=4.0, points=300)
     G = _minimal(full, rtol, omega)
     residual = _closed_loop_residual(G, Cs, Ts, omega)
     return MimoIndirectResult(G, int(G.nstates), int(full.nstates), residual, omega, rtol)
@@ -222,16 +223,6 @@ def _mismatch(a, b, omega) -> float:
     ra, rb = freqresp(a, omega), freqresp(b, omega)
     error = np.linalg.norm(ra - rb, ord=2, axis=(1, 2))
     return float(np.max(error / np.maximum(np.linalg.norm(rb, ord=2, axis=(1, 2)), 1e-300)))
-
-
-def _check_grid(T: control.StateSpace) -> np.ndarray:
-    dt = sample_time(T)
-    if dt:
-        return np.logspace(math.log10(1e-4 * math.pi / dt), math.log10(0.999 * math.pi / dt), 300)
-    p = np.abs(np.asarray(T.poles()))
-    p = p[p > 0]
-    low, high = (p.min(), p.max()) if p.size else (1.0, 1.0)
-    return np.logspace(math.log10(low) - 2, math.log10(high) + 1, 300)
 
 
 def _closed_loop_residual(G, C, T, omega) -> float:
