@@ -31,7 +31,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["arm_acceleration", "arm_step", "arm_response", "adaptive_trial", "arm_loop_trial"]
+__all__ = ["arm_acceleration", "arm_step", "arm_response", "adaptive_trial", "arm_loop_trial", "state_space_response"]
 
 _R2D = 180.0 / math.pi
 
@@ -230,3 +230,41 @@ def arm_loop_trial(x0, r, v, q0, A, B, C, D, p, h, substeps, quantum, limit, joi
             nxt[a] = acc
         xc[:] = nxt
         q1, q2, w1, w2 = arm_step(q1, q2, w1, w2, volts[i, 0], volts[i, 1], p, h, substeps)
+
+
+
+@_jit
+def state_space_response(A, B, C, D, u, x0, y):
+    """The recursion x[n+1] = A x[n] + B u[n], y[n] = C x[n] + D u[n] from x[0] = x0.
+
+    ``u`` (N, m) in, ``y`` (N, p) out (written). A discrete system run sample by sample costs
+    N (n^2 + n m + p n + p m) multiply-adds and holds one state: the trials of a long record
+    (:mod:`ilc.sampled`, ``method="recursive"``) without the Markov parameters of the horizon.
+    The products run column by column (x[j] times column j of A added to every row): the n
+    row sums are independent chains the processor overlaps, where row-by-row dot products would
+    wait on one addition after another.
+    """
+    N, m = u.shape
+    n, p = A.shape[0], C.shape[0]
+    At, Bt, Ct, Dt = A.T.copy(), B.T.copy(), C.T.copy(), D.T.copy()
+    x = x0.copy()
+    nxt = np.empty(n)
+    out = np.empty(p)
+    for k in range(N):
+        out[:] = 0.0
+        nxt[:] = 0.0
+        for j in range(n):
+            xj = x[j]
+            for i in range(p):
+                out[i] += Ct[j, i] * xj
+            for i in range(n):
+                nxt[i] += At[j, i] * xj
+        for j in range(m):
+            uj = u[k, j]
+            for i in range(p):
+                out[i] += Dt[j, i] * uj
+            for i in range(n):
+                nxt[i] += Bt[j, i] * uj
+        for i in range(p):
+            y[k, i] = out[i]
+        x[:] = nxt

@@ -243,10 +243,10 @@ def _sample(G, C, F, learn, reference, dt, K, hold, omega, w1_d, rtol):
         return np.full(K, np.nan), False, False, False, np.nan, np.nan
     else:
         loop = sampled_loop(G, C, dt, reference.size, filter=F, hold=hold)
-    errors, _, _ = _trials(loop, learn, reference, K, show=False)
-    history = rms(errors)
+    record = _trials(loop, learn, reference, K, show=False, kept=[])
+    history = record.rms
     rise = np.diff(history) / history[0] if K > 1 else np.zeros(1)
-    change = rms(errors[-1] - errors[-2]) / history[0] if K > 1 else np.inf
+    change = record.change / history[0] if K > 1 else np.inf
     converged = bool(change <= rtol)
     peak = float(np.max(np.abs(w1_d * freqresp(loop.discrete, omega)[:, 1, 0])))
     return history, True, converged, bool(np.all(rise <= 1e-12)), float(max(rise.max(), 0.0)), peak

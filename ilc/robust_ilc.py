@@ -17,6 +17,12 @@ quantization, measurement noise, command saturation) the trials run sample by sa
 (:func:`ilc.rig_trial`); with saturation the learning law sees the command actually applied,
 V_{k+1} = W1 sat(V_k + U_k), the usual anti-windup of ILC: learning from commands the actuator
 never delivered makes V grow without bound wherever the reference asks for more.
+
+Long records: ``method="recursive"`` runs the trials, the learning law and the limit (5.2) as
+state recursions (:class:`ilc.sampled.Recursion`) instead of FFT convolutions and
+``forced_response``; ``keep="norms"`` stores the norms of every trial and the signals of the
+``keep_trials`` only (plus the last two errors, for the final change), so memory no longer
+grows with the number of trials.
 """
 
 from __future__ import annotations
@@ -42,7 +48,8 @@ from ._checks import (
 )
 from .norms import rms, sup
 from .sampled import (
-    HOLDS, RigEffects, _balanced, digital_loop, finite_response, hold_equivalent, is_discrete, rig_trial, sampled_loop,
+    HOLDS, METHODS, Recursion, RigEffects, _balanced, _hold_matrices, digital_loop, finite_response, hold_equivalent,
+    is_discrete, rig_trial, sampled_loop,
 )
 
 __all__ = ["Contraction", "RobustILCResult", "robust_ilc", "limit_error", "frequency_contraction", "check_memory"]
@@ -50,6 +57,11 @@ __all__ = ["Contraction", "RobustILCResult", "robust_ilc", "limit_error", "frequ
 # Refuse a run whose trial records (errors, inputs, learned inputs: 3 x K x N doubles) would
 # take more than this fraction of the machine's memory.
 _MEMORY_FRACTION = 0.5
+KEEP = ("all", "norms")
+# "auto" runs the recursion from this many samples on: there the horizon's Markov parameters and
+# spectra (tens of MB, seconds to build) cost more than the trials (benchmarks/bench_ilc.py
+# --part long measures both); shorter runs keep the FFT path and its results bit for bit.
+_RECURSIVE_FROM = 100_000
 
 
 @dataclass(frozen=True)
@@ -132,7 +144,8 @@ class RobustILCResult:
     reference : ndarray, shape (N,)
         y_d at t = n dt.
     errors, inputs, learned : ndarray, shape (K, N)
-        e_k, total plant input u_k = F C e_k + V_k, and V_k, for trials k = 1..K.
+        e_k, total plant input u_k = F C e_k + V_k, and V_k, for trials k = 1..K; with
+        ``keep="norms"`` only the rows of the trials numbered in ``trials``.
     rms, sup : ndarray, shape (K,)
         Norms of sec. 5.5 of each trial's error.
     limit_error : ndarray (N,) or None
@@ -163,6 +176,9 @@ class RobustILCResult:
     saturated : ndarray (K,) or None
         Fraction of each trial's samples at which the command saturated (None without
         saturation).
+    trials : ndarray of int or None
+        Trial numbers (from 1) of the rows of ``errors``, ``inputs`` and ``learned`` when only
+        chosen trials were kept (``keep="norms"``); None: every trial, in order.
     """
 
     dt: float
@@ -185,10 +201,20 @@ class RobustILCResult:
     digital: bool = False
     rig: RigEffects | None = None
     saturated: np.ndarray | None = None
+    trials: np.ndarray | None = None
 
     @property
     def iterations(self) -> int:
-        return int(self.errors.shape[0])
+        return int(self.rms.size)
+
+    def error(self, trial: int) -> np.ndarray:
+        """e_k of trial ``trial`` (from 1), if its signal was kept."""
+        numbers = np.arange(1, self.iterations + 1) if self.trials is None else self.trials
+        where = np.flatnonzero(numbers == trial)
+        if not where.size:
+            raise ConfigError(f"trial {trial!r}: its signals were not kept (kept: {numbers.tolist()}); "
+                              "run with keep_trials including it")
+        return self.errors[int(where[0])]
 
     def to_dict(self) -> dict:
         """Lossless dict; long signals stay numpy arrays (see :func:`ilc.records.split_arrays`)."""
@@ -202,6 +228,7 @@ class RobustILCResult:
             "systems": {k: (None if v is None else encode_system(v)) for k, v in self.systems.items()},
             "digital": self.digital, "rig": None if self.rig is None else self.rig.to_dict(),
             "saturated": None if self.saturated is None else self.saturated.tolist(),
+            "trials": None if self.trials is None else self.trials.tolist(),
         }
 
     @classmethod
@@ -219,6 +246,7 @@ class RobustILCResult:
             digital=bool(d.get("digital", False)),
             rig=None if d.get("rig") is None else RigEffects.from_dict(d["rig"]),
             saturated=None if d.get("saturated") is None else np.asarray(d["saturated"], float),
+            trials=None if d.get("trials") is None else np.asarray(d["trials"], int),
         )
 
     def plot(self, plot_type: str = "convergence", *, trials=None, ax=None):
@@ -250,8 +278,9 @@ class RobustILCResult:
             return per_trial(ax, {"RMS": self.rms, "sup": self.sup},
                              limits={"RMS": self.limit_rms, "sup": self.limit_sup}, ylabel="error norm (deg)",
                              title=f"{what}: {self.iterations} trials")
-        chosen = check_trials(trials, self.iterations, (1, self.iterations))
-        signals = {f"trial {k}": self.errors[k - 1] for k in chosen}
+        default = (1, self.iterations) if self.trials is None else (int(self.trials[0]), int(self.trials[-1]))
+        chosen = check_trials(trials, self.iterations, default)
+        signals = {f"trial {k}": self.error(k) for k in chosen}
         if self.limit_error is not None:
             signals["limit e_inf"] = self.limit_error
         t = self.dt * np.arange(self.reference.size)
@@ -260,7 +289,8 @@ class RobustILCResult:
 
 def robust_ilc(plant, controller, W1, reference, dt: float, iterations: int = 30, *, filter=None,
                hold: str = "zoh", omega=None, quantization: float | None = None, noise: float | None = None,
-               saturation: float | None = None, seed: int = 0) -> RobustILCResult:
+               saturation: float | None = None, seed: int = 0, method: str = "auto", keep: str = "all",
+               keep_trials=None) -> RobustILCResult:
     """Simulate K trials of the robust ILC scheme of fig. 5.2 exactly.
 
     Parameters
@@ -295,6 +325,17 @@ def robust_ilc(plant, controller, W1, reference, dt: float, iterations: int = 30
         deviation (deg), DAC limit (V) (see :class:`ilc.RigEffects`).
     seed : int
         Seed of the measurement noise.
+    method : {"auto", "fft", "recursive"}
+        Linear trials by FFT convolution with the horizon's Markov parameters and the limit by
+        ``forced_response`` ("fft"), or everything by state recursions ("recursive", for long
+        records: see the module notes). "auto": "recursive" from 100,000 samples or with
+        ``keep="norms"``, else "fft". Both give the same results to rounding.
+    keep : {"all", "norms"}
+        "all": the signals of every trial. "norms": the norms of every trial and the signals of
+        the ``keep_trials`` only (the result's ``trials`` names them).
+    keep_trials : sequence of int, optional
+        With ``keep="norms"``: trial numbers (1..K) whose signals are kept; default the first and
+        the last.
 
     Returns
     -------
@@ -303,25 +344,49 @@ def robust_ilc(plant, controller, W1, reference, dt: float, iterations: int = 30
     reference = check_reference(reference)
     dt, K = check_dt(dt), check_iterations(iterations)
     check_choice(hold, "hold", HOLDS)
-    check_memory(K, reference.size)
+    kept = _kept(keep, keep_trials, K)
+    method = _method(method, reference.size, kept)
+    check_memory(K if kept is None else len(kept), reference.size)
     effects = RigEffects(quantization, noise, saturation, seed)
     G = check_continuous_siso(plant, "plant")
     if is_discrete(controller):
-        return _digital_run(G, controller, W1, reference, dt, K, filter, hold, omega, effects)
+        return _digital_run(G, controller, W1, reference, dt, K, filter, hold, omega, effects, method, kept)
     if effects.active:
         raise ConfigError("'quantization', 'noise' and 'saturation' are effects of the digital loop: give the "
                           "discrete controller that runs on the rig (e.g. robust.read_export(path).implementation)")
     W1 = check_learning_filter(W1)
     C = check_continuous_siso(controller, "controller")
     F = None if filter is None else check_continuous_siso(filter, "filter")
-    loop = sampled_loop(G, C, dt, reference.size, filter=F, hold=hold)
-    learn = finite_response(W1, dt, reference.size, hold)
-    errors, inputs, learned = _trials(loop, lambda u: learn(u)[:, 0], reference, K)
+    loop = sampled_loop(G, C, dt, reference.size, filter=F, hold=hold, method=method)
+    learn = finite_response(W1, dt, reference.size, hold, method=method)
+    record = _trials(loop, lambda u: learn(u)[:, 0], reference, K, kept=kept)
     omega = _default_omega(dt) if omega is None else _check_omega(omega)
     contraction = frequency_contraction(G, C, W1, omega, filter=F, dt=dt, hold=hold, loop=loop)
-    limit = _limit_or_none(G, C, W1, reference, dt, F)
-    return _result(dt, hold, reference, errors, inputs, learned, limit, contraction, loop,
+    limit = _limit_or_none(G, C, W1, reference, dt, F, method)
+    return _result(dt, hold, reference, record, limit, contraction, loop,
                    {"plant": G, "controller": C, "W1": W1, "filter": F})
+
+
+def _kept(keep, keep_trials, K):
+    """None (every trial kept) or the sorted 0-based indices of the trials whose signals are kept."""
+    check_choice(keep, "keep", KEEP)
+    if keep == "all":
+        if keep_trials is not None:
+            raise ConfigError("'keep_trials' chooses the trials kept with keep='norms'; with keep='all' every trial "
+                              "is kept")
+        return None
+    chosen = [1, K] if keep_trials is None else np.atleast_1d(np.asarray(keep_trials, dtype=object)).tolist()
+    for k in chosen:
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= K:
+            raise ConfigError(f"'keep_trials' = {keep_trials!r}: expected trial numbers from 1 to {K}, got {k!r}")
+    return sorted({int(k) - 1 for k in chosen})
+
+
+def _method(method, samples, kept) -> str:
+    check_choice(method, "method", ("auto",) + METHODS)
+    if method != "auto":
+        return method
+    return "recursive" if samples >= _RECURSIVE_FROM or kept is not None else "fft"
 
 
 def check_memory(iterations: int, samples: int, arrays: int = 3) -> None:
@@ -357,27 +422,27 @@ def _bytes(n: float) -> str:
     return f"{n:.3g} TiB"
 
 
-def _digital_run(G, controller, W1, reference, dt, K, filter, hold, omega, effects) -> RobustILCResult:
+def _digital_run(G, controller, W1, reference, dt, K, filter, hold, omega, effects, method="fft",
+                 kept=None) -> RobustILCResult:
     """The trials of a discrete controller in its sampled-data loop (linear or with rig effects)."""
     if hold != "zoh":
         raise ConfigError(f"'hold' = {hold!r}: a digital controller's command is held by the DAC; use 'zoh'")
     law = _learning(W1, dt)
-    loop = digital_loop(G, controller, dt, reference.size, filter=filter)
+    loop = digital_loop(G, controller, dt, reference.size, filter=filter, method=method)
     if effects.active:
-        errors, inputs, learned, saturated = _rig_trials(loop, law, reference, K, effects)
+        record = _rig_trials(loop, law, reference, K, effects, kept)
     else:
-        errors, inputs, learned = _trials(loop, lambda u: law.update(np.zeros_like(u), u), reference, K)
-        saturated = None
+        record = _trials(loop, lambda u: law.update(np.zeros_like(u), u), reference, K, kept=kept)
     omega = _default_omega(dt) if omega is None else _check_omega(omega)
     s_d = freqresp(loop.discrete, omega)[:, 1, 0]
     sampled = np.abs(freqresp(law.implementation, omega)[:, 0, 0] * s_d)
     i = int(np.argmax(sampled))
     contraction = Contraction(omega, None, sampled, float(sampled[i]), float(omega[i]), _bands(omega, sampled > 1.0))
-    limit = _digital_limit(loop, law, reference)
+    limit = _digital_limit(loop, law, reference, method)
     systems = {"plant": G, "controller": controller, "W1": law.continuous,
                "filter": filter, "learning": law.implementation}
-    return _result(dt, "zoh", reference, errors, inputs, learned, limit, contraction, loop, systems,
-                   rig=effects if effects.active else None, saturated=saturated)
+    return _result(dt, "zoh", reference, record, limit, contraction, loop, systems,
+                   rig=effects if effects.active else None)
 
 
 def _learning(W1, dt) -> LearningLaw:
@@ -388,26 +453,56 @@ def _learning(W1, dt) -> LearningLaw:
     return learning_law(check_learning_filter(W1), dt)
 
 
-def _rig_trials(loop, law, reference, K, effects):
+def _rig_trials(loop, law, reference, K, effects, kept=None):
     """Trials sample by sample; V_{k+1} = W1 u_k with u_k the applied (saturated) command."""
     n = reference.size
-    errors, inputs, learned = (np.empty((K, n)) for _ in range(3))
-    saturated = np.zeros(K) if effects.saturation is not None else None
+    record = _Record(K, n, kept, saturation=effects.saturation)
     rng = np.random.default_rng(effects.seed)
     V = np.zeros(n)
     for k in progress(range(K), desc="ILC trials (rig)", unit="trial"):
         noise = None if effects.noise is None else effects.noise * rng.standard_normal(n)
-        errors[k], inputs[k] = rig_trial(loop, reference, V, effects, noise)
-        learned[k] = V
-        if saturated is not None:
-            saturated[k] = float(np.mean(np.abs(inputs[k]) >= effects.saturation))
-        V = law.update(np.zeros(n), inputs[k])
-    return errors, inputs, learned, saturated
+        e, u = rig_trial(loop, reference, V, effects, noise)
+        record.add(k, e, u, V)
+        V = law.update(np.zeros(n), u)
+    return record
 
 
-def _digital_limit(loop, law, reference):
+class _Record:
+    """What a run keeps of its trials: every norm, the signals of the kept trials (all when
+    ``kept`` is None) and the last two errors (for RMS(e_K - e_{K-1}))."""
+
+    def __init__(self, K, n, kept, saturation=None):
+        rows = K if kept is None else len(kept)
+        self.kept = None if kept is None else {k: i for i, k in enumerate(kept)}
+        self.errors, self.inputs, self.learned = (np.empty((rows, n)) for _ in range(3))
+        self.rms, self.sup = np.empty(K), np.empty(K)
+        self.saturation = saturation
+        self.saturated = None if saturation is None else np.zeros(K)
+        self.last, self.previous = None, None
+
+    def add(self, k, e, u, V):
+        row = k if self.kept is None else self.kept.get(k)
+        if row is not None:
+            self.errors[row], self.inputs[row], self.learned[row] = e, u, V
+        self.rms[k], self.sup[k] = rms(e), sup(e)
+        if self.saturated is not None:
+            self.saturated[k] = float(np.mean(np.abs(u) >= self.saturation))
+        self.previous, self.last = self.last, np.array(e, copy=True)
+
+    @property
+    def change(self):
+        """RMS(e_K - e_{K-1}), None for a single trial."""
+        return None if self.previous is None else float(rms(self.last - self.previous))
+
+    @property
+    def trials(self):
+        return None if self.kept is None else np.array(sorted(self.kept), int) + 1
+
+
+def _digital_limit(loop, law, reference, method="fft"):
     """e_inf = (1 - W1_d)/(1 - W1_d + F_d C_d G_d) y_d at the samples, by python-control's discrete
-    simulation (independent of the trial kernels); None when that system is unstable."""
+    simulation (independent of the trial kernels; with ``method="recursive"`` by the recursion of
+    this system, another realization than the trials'); None when that system is unstable."""
     Gd, Kd = loop.parts
     one = control.ss([], [], [], [[1.0]], loop.dt)
     W = law.implementation
@@ -417,6 +512,8 @@ def _digital_limit(loop, law, reference):
     p = np.linalg.eigvals(H.A) if H.nstates else np.zeros(0)
     if p.size and np.abs(p).max() >= 1.0:
         return None
+    if method == "recursive":
+        return Recursion.of(H.A, H.B, H.C, H.D)(reference)[:, 0]
     t = np.arange(reference.size) * loop.dt
     return np.asarray(control.forced_response(H, t, reference).outputs, float).reshape(-1)
 
@@ -456,20 +553,20 @@ def frequency_contraction(plant, controller, W1, omega, *, filter=None, dt: floa
     return Contraction(omega, continuous, sampled, float(sampled[i]), float(omega[i]), _bands(omega, sampled > 1.0))
 
 
-def _trials(loop, learn, reference: np.ndarray, K: int, show: bool = True):
+def _trials(loop, learn, reference: np.ndarray, K: int, show: bool = True, kept=None) -> _Record:
     """Linear trials; ``learn(u)`` maps a trial's total input V_k + U_k to V_{k+1}."""
     n = reference.size
     from_reference = loop.reference(reference)
-    errors, inputs, learned = (np.empty((K, n)) for _ in range(3))
+    record = _Record(K, n, kept)
     V = np.zeros(n)
     for k in progress(range(K), desc="ILC trials", unit="trial") if show else range(K):
         out = from_reference + loop.learned(V)
-        errors[k], inputs[k], learned[k] = out[:, 0], out[:, 1], V
+        record.add(k, out[:, 0], out[:, 1], V)
         V = learn(out[:, 1])
-    return errors, inputs, learned
+    return record
 
 
-def _limit_kernel(G, C, W1, reference, dt, F) -> np.ndarray:
+def _limit_kernel(G, C, W1, reference, dt, F, method="fft") -> np.ndarray:
     t = np.arange(reference.size) * dt
     one = control.ss([], [], [], [[1.0]])
     W = _balanced(as_statespace(W1))
@@ -485,12 +582,16 @@ def _limit_kernel(G, C, W1, reference, dt, F) -> np.ndarray:
             f"(5.2) is unstable: 1 - W1 + F C G has a zero at {p[np.argmax(p.real)]:.6g}; "
             "the iteration has no bounded limit"
         )
+    if method == "recursive":
+        # forced_response interpolates y_d linearly: the FOH equivalent of H, exactly
+        Phi, Bd, Gamma2, Dd = _hold_matrices(H, dt, "foh")
+        return Recursion.of(Phi, Bd, H.C, Dd, -Gamma2)(reference)[:, 0]
     return np.asarray(control.forced_response(H, t, reference).outputs, float).reshape(-1)
 
 
-def _limit_or_none(G, C, W1, reference, dt, F):
+def _limit_or_none(G, C, W1, reference, dt, F, method="fft"):
     try:
-        return _limit_kernel(G, C, W1, reference, dt, F)
+        return _limit_kernel(G, C, W1, reference, dt, F, method)
     except ModelError:
         return None
 
@@ -515,20 +616,18 @@ def _bands(omega: np.ndarray, mask: np.ndarray) -> list:
     return [[float(omega[a]), float(omega[b - 1])] for a, b in zip(edges[::2], edges[1::2])]
 
 
-def _result(dt, hold, reference, errors, inputs, learned, limit, contraction, loop, systems, rig=None,
-            saturated=None):
-    norms_rms, norms_sup = rms(errors), sup(errors)
-    K = errors.shape[0]
-    change = None if K == 1 else float(rms(errors[-1] - errors[-2]) / max(norms_rms[0], 1e-300))
+def _result(dt, hold, reference, record, limit, contraction, loop, systems, rig=None):
+    norms_rms, norms_sup, saturated = record.rms, record.sup, record.saturated
+    change = None if record.change is None else float(record.change / max(norms_rms[0], 1e-300))
     monotone = bool(np.all(np.diff(norms_rms) <= 1e-12 * norms_rms[0]))
     limit_rms = None if limit is None else float(rms(limit))
     limit_sup = None if limit is None else float(sup(limit))
     return RobustILCResult(
-        dt=dt, hold=hold, reference=reference, errors=errors, inputs=inputs, learned=learned,
+        dt=dt, hold=hold, reference=reference, errors=record.errors, inputs=record.inputs, learned=record.learned,
         rms=norms_rms, sup=norms_sup, limit_error=limit, limit_rms=limit_rms, limit_sup=limit_sup,
         contraction=contraction, stability_margin=loop.stability_margin, monotone=monotone, final_change=change,
         diagnosis=_diagnosis(norms_rms, limit_rms, contraction, rig, saturated), systems=systems,
-        digital=loop.digital, rig=rig, saturated=saturated,
+        digital=loop.digital, rig=rig, saturated=saturated, trials=record.trials,
     )
 
 

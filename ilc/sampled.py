@@ -17,6 +17,17 @@ equivalent, and only the samples of y_d matter (:func:`digital_loop`). With the 
 nonlinearities, encoder quantization, measurement noise and command saturation
 (:class:`RigEffects`), the loop is simulated sample by sample by the same state-space
 recursions (:func:`rig_trial`).
+
+Long records (``method="recursive"``): the convolution needs the horizon's Markov parameters and
+their spectrum (two n x 2 arrays per loop, an FFT of 2n points per trial), which at 10^6 samples
+costs more than the trials. The same hold equivalent can instead be run as its state recursion
+(:class:`Recursion`, a compiled loop, :func:`ilc._kernels.state_space_response`): no setup, one
+state in memory, N (n + 2)(n + 1) multiply-adds per trial for a loop of n states. It is a loop
+and not ``scipy.signal.lfilter``/``sosfilt`` because those need the loop as polynomials or
+sections, and the loop's poles cluster near z = 1 (|z| 0.9998 at 4 ms): the coefficients of a
+tenth-order polynomial with such roots lose most of their digits, while the balanced
+state-space realization the simulator already has keeps them. Both methods give the same
+samples to rounding (the tests compare them to 1e-12 relative).
 """
 
 from __future__ import annotations
@@ -36,11 +47,12 @@ from robust import tustin
 from ._checks import check_choice, check_continuous_siso, check_dt
 
 __all__ = [
-    "HOLDS", "FiniteResponse", "SampledLoop", "RigEffects", "finite_response", "hold_equivalent", "loop_poles",
+    "HOLDS", "METHODS", "FiniteResponse", "Recursion", "SampledLoop", "RigEffects", "finite_response", "hold_equivalent", "loop_poles",
     "sampled_loop", "digital_loop", "rig_trial",
 ]
 
 HOLDS = ("zoh", "foh")
+METHODS = ("fft", "recursive")
 
 
 @dataclass(frozen=True)
@@ -82,6 +94,41 @@ class FiniteResponse:
 
 
 @dataclass(frozen=True)
+class Recursion:
+    """The same response as :class:`FiniteResponse`, run as the hold equivalent's recursion.
+
+    ``x[n+1] = A x[n] + B u[n]``, ``y[n] = C x[n] + D u[n]``, with ``x[0] = offset u[0]``: zero
+    for ZOH; for FOH ``-Gamma_2 u[0]``, the state of the FOH equivalent when the continuous state
+    starts at rest (Franklin, Powell & Workman sec. 6.3.2). Any horizon; nothing is stored but
+    the matrices.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    offset: np.ndarray
+
+    @classmethod
+    def of(cls, A, B, C, D, offset=None) -> "Recursion":
+        A, B, C, D = (np.ascontiguousarray(np.asarray(M, float)) for M in (A, B, C, D))
+        offset = np.zeros_like(B) if offset is None else np.ascontiguousarray(np.asarray(offset, float))
+        return cls(A, B, C, D, offset)
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        """Outputs (n, p) for inputs ``u`` of shape (n, m), or (n,) for a single input."""
+        from ._kernels import state_space_response   # numba: imported only where a recursion runs
+
+        u = np.asarray(u, dtype=float)
+        u2 = np.ascontiguousarray(u[:, None] if u.ndim == 1 else u)
+        y = np.empty((u2.shape[0], self.C.shape[0]))
+        if not u2.shape[0]:
+            return y
+        state_space_response(self.A, self.B, self.C, self.D, u2, self.offset @ u2[0], y)
+        return y
+
+
+@dataclass(frozen=True)
 class SampledLoop:
     """The feedback loop of one trial, sampled exactly.
 
@@ -94,9 +141,9 @@ class SampledLoop:
         Sample time, s.
     hold : str
         Hold of V: "zoh" or "foh".
-    reference : FiniteResponse
-        From y_d to (e, u), shape (n, 2, 1).
-    learned : FiniteResponse
+    reference : FiniteResponse or Recursion
+        From y_d to (e, u), shape (n, 2, 1) (a Recursion with ``method="recursive"``).
+    learned : FiniteResponse or Recursion
         From V to (e, u), shape (n, 2, 1).
     discrete : control.StateSpace
         Hold equivalent from V to (e, u), for sampled frequency responses.
@@ -108,6 +155,8 @@ class SampledLoop:
     parts : tuple of control.StateSpace or None
         For a digital loop, (ZOH plant, discrete controller with its filter) at ``dt``: what
         :func:`rig_trial` runs sample by sample.
+    method : {"fft", "recursive"}
+        How ``reference`` and ``learned`` compute a trial (see the module notes).
     """
 
     dt: float
@@ -118,6 +167,7 @@ class SampledLoop:
     poles: np.ndarray
     digital: bool = False
     parts: tuple | None = None
+    method: str = "fft"
 
     @property
     def stability_margin(self) -> float:
@@ -154,18 +204,29 @@ def hold_equivalent(sys, dt: float, hold: str = "zoh") -> control.StateSpace:
     return control.ss(Phi, Bd, sys.C, Dd, dt)
 
 
-def finite_response(sys, dt: float, n: int, hold: str = "zoh") -> FiniteResponse:
-    """Exact sampled response of a continuous system at rest to held inputs, for n samples."""
+def finite_response(sys, dt: float, n: int, hold: str = "zoh", *, method: str = "fft"):
+    """Exact sampled response of a continuous system at rest to held inputs, for n samples:
+    a :class:`FiniteResponse` ("fft"), or a :class:`Recursion` of any horizon ("recursive")."""
     dt = check_dt(dt)
     check_choice(hold, "hold", HOLDS)
-    return _finite_response(_balanced(as_statespace(sys)), dt, int(n), hold)
+    check_choice(method, "method", METHODS)
+    return _response(_balanced(as_statespace(sys)), dt, int(n), hold, method)
 
 
-def sampled_loop(plant, controller, dt: float, n: int, *, filter=None, hold: str = "zoh") -> SampledLoop:
+def _response(sys, dt, n, hold, method):
+    if method == "fft":
+        return _finite_response(sys, dt, n, hold)
+    Phi, Bd, Gamma2, Dd = _hold_matrices(sys, dt, hold)
+    return Recursion.of(Phi, Bd, sys.C, Dd, -Gamma2)
+
+
+def sampled_loop(plant, controller, dt: float, n: int, *, filter=None, hold: str = "zoh",
+                 method: str = "fft") -> SampledLoop:
     """Sample the ILC trial loop of figure 5.2 exactly.
 
     The loop is u = F C e + V, e = y_d - y, y = G u, with the implementation filter F of
-    sec. 5.6 in series with the controller (F = 1 when ``filter`` is None).
+    sec. 5.6 in series with the controller (F = 1 when ``filter`` is None). ``method``: the
+    trials by FFT convolution of the horizon's Markov parameters or by the recursion (module notes).
 
     Raises
     ------
@@ -175,6 +236,7 @@ def sampled_loop(plant, controller, dt: float, n: int, *, filter=None, hold: str
     """
     dt = check_dt(dt)
     check_choice(hold, "hold", HOLDS)
+    check_choice(method, "method", METHODS)
     closed = _loop(plant, controller, filter)
     p = np.linalg.eigvals(closed.A) if closed.nstates else np.zeros(0)
     if p.size and p.real.max() >= 0:
@@ -189,10 +251,10 @@ def sampled_loop(plant, controller, dt: float, n: int, *, filter=None, hold: str
     return SampledLoop(
         dt=dt,
         hold=hold,
-        reference=_finite_response(r_part, dt, n, "foh"),
-        learned=_finite_response(v_part, dt, n, hold),
+        reference=_response(r_part, dt, n, "foh", method),
+        learned=_response(v_part, dt, n, hold, method),
         discrete=control.ss(Phi, Bd, v_part.C, Dd, dt),
-        poles=p,
+        poles=p, method=method,
     )
 
 
@@ -215,7 +277,7 @@ def is_discrete(sys) -> bool:
         and control.isdtime(sys, strict=True)
 
 
-def digital_loop(plant, controller, dt: float, n: int, *, filter=None) -> SampledLoop:
+def digital_loop(plant, controller, dt: float, n: int, *, filter=None, method: str = "fft") -> SampledLoop:
     """The trial loop with a digital controller, exactly at the samples.
 
     The controller C (and a filter F in series with it) runs at ``dt``; the continuous plant
@@ -236,6 +298,8 @@ def digital_loop(plant, controller, dt: float, n: int, *, filter=None) -> Sample
         Samples per trial.
     filter : TransferFunction or StateSpace, optional
         Discrete at ``dt``, or continuous (then discretized by Tustin, as the export does).
+    method : {"fft", "recursive"}
+        Trials by the horizon's Markov parameters or by the loop's recursion (module notes).
 
     Raises
     ------
@@ -244,6 +308,7 @@ def digital_loop(plant, controller, dt: float, n: int, *, filter=None) -> Sample
         (largest |z| named).
     """
     dt = check_dt(dt)
+    check_choice(method, "method", METHODS)
     closed, parts = _digital_closed_loop(plant, controller, dt, filter)
     p = np.linalg.eigvals(closed.A) if closed.nstates else np.zeros(0, complex)
     if p.size and np.abs(p).max() >= 1.0:
@@ -254,12 +319,15 @@ def digital_loop(plant, controller, dt: float, n: int, *, filter=None) -> Sample
             "law can converge"
         )
     A, B, C, D = closed.A, closed.B, closed.C, closed.D
-    empty = np.zeros((n, 2, 1))
+    if method == "fft":
+        empty = np.zeros((n, 2, 1))
+        reference = FiniteResponse(_markov(A, B[:, :1], C, D[:, :1], n), empty)
+        learned = FiniteResponse(_markov(A, B[:, 1:], C, D[:, 1:], n), empty)
+    else:
+        reference, learned = Recursion.of(A, B[:, :1], C, D[:, :1]), Recursion.of(A, B[:, 1:], C, D[:, 1:])
     return SampledLoop(
-        dt=dt, hold="zoh",
-        reference=FiniteResponse(_markov(A, B[:, :1], C, D[:, :1], n), empty),
-        learned=FiniteResponse(_markov(A, B[:, 1:], C, D[:, 1:], n), empty),
-        discrete=control.ss(A, B[:, 1:], C, D[:, 1:], dt), poles=p, digital=True, parts=parts,
+        dt=dt, hold="zoh", reference=reference, learned=learned,
+        discrete=control.ss(A, B[:, 1:], C, D[:, 1:], dt), poles=p, digital=True, parts=parts, method=method,
     )
 
 
@@ -409,7 +477,6 @@ def _rig_matrices(Gd, K):
     read = np.zeros((2, n + 2))
     read[0, :n_g], read[1, n_g:n] = Gd.C[0], K.C[0]
     return step, read
-    return errors, applied
 
 
 def _loop(plant, controller, filter) -> control.StateSpace:
