@@ -349,3 +349,59 @@ def test_an_empty_or_nan_contraction_grid_is_named(thesis, thesis_reference, ome
     # issue 12: these used to end in numpy's "attempt to get argmax of an empty sequence"
     with pytest.raises(ConfigError, match=f"'omega': expected at least one positive, finite frequency.*{message}"):
         robust_ilc(thesis["G_half"], thesis["C"], thesis["W1"], thesis_reference(DT)[:50], DT, 1, omega=omega)
+
+
+@pytest.mark.parametrize("digital", [False, True])
+def test_recursive_trials_and_limit_match_the_fft_path(thesis, exported, thesis_reference, digital):
+    # Acceptance (issue 13 item 6): the recursion and the FFT/forced_response path compute the
+    # same samples by different summations: 1e-9 relative is the issue's bound, rounding is ~1e-13.
+    yd = thesis_reference(DT)[:800]
+    controller, W1 = (exported[0].implementation, exported[1]) if digital else (thesis["C"], thesis["W1"])
+    fft = robust_ilc(thesis["G_half"], controller, W1, yd, DT, 6, method="fft")
+    rec = robust_ilc(thesis["G_half"], controller, W1, yd, DT, 6, method="recursive")
+    for name in ("errors", "inputs", "learned", "limit_error"):
+        a, b = getattr(rec, name), getattr(fft, name)
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * np.abs(b).max(), err_msg=name)
+    np.testing.assert_allclose(rec.rms, fft.rms, rtol=1e-9)
+    assert rec.final_change == pytest.approx(fft.final_change, rel=1e-6)   # a difference of near-equal trials
+
+
+def test_keep_norms_stores_the_chosen_trials_and_every_norm(thesis, thesis_reference):
+    yd = thesis_reference(DT)[:400]
+    full = robust_ilc(thesis["G_half"], thesis["C"], thesis["W1"], yd, DT, 5, method="recursive")
+    lean = robust_ilc(thesis["G_half"], thesis["C"], thesis["W1"], yd, DT, 5, keep="norms", keep_trials=(4, 2))
+    assert lean.errors.shape == (2, yd.size) and lean.trials.tolist() == [2, 4] and lean.iterations == 5
+    np.testing.assert_array_equal(lean.rms, full.rms)   # same method, same arithmetic
+    np.testing.assert_array_equal(lean.sup, full.sup)
+    np.testing.assert_array_equal(lean.error(4), full.errors[3])
+    np.testing.assert_array_equal(lean.learned[0], full.learned[1])
+    assert lean.final_change == full.final_change and lean.monotone == full.monotone
+    back = RobustILCResult.from_dict(merge_arrays(*split_arrays(lean.to_dict())))
+    assert back.trials.tolist() == [2, 4] and back.iterations == 5
+    with pytest.raises(ConfigError, match="trial 3: its signals were not kept"):
+        lean.error(3)
+    default = robust_ilc(thesis["G_half"], thesis["C"], thesis["W1"], yd, DT, 5, keep="norms")
+    assert default.trials.tolist() == [1, 5]
+
+
+def test_keep_norms_with_rig_effects(thesis, exported, thesis_reference):
+    discrete, law = exported
+    yd = thesis_reference(DT)[:300]
+    full = robust_ilc(thesis["G_half"], discrete.implementation, law, yd, DT, 3, quantization=0.01, saturation=10.0)
+    lean = robust_ilc(thesis["G_half"], discrete.implementation, law, yd, DT, 3, quantization=0.01, saturation=10.0,
+                      keep="norms", keep_trials=[3], method="fft")
+    np.testing.assert_array_equal(lean.rms, full.rms)
+    np.testing.assert_array_equal(lean.saturated, full.saturated)
+    np.testing.assert_array_equal(lean.inputs[0], full.inputs[2])
+
+
+@pytest.mark.parametrize("options, message", [
+    ({"keep": "some"}, "'keep' = 'some'"),
+    ({"keep_trials": [1]}, "'keep_trials' chooses the trials kept with keep='norms'"),
+    ({"keep": "norms", "keep_trials": [0, 2]}, r"'keep_trials' = \[0, 2\]: expected trial numbers from 1 to 3"),
+    ({"keep": "norms", "keep_trials": [1.5]}, "expected trial numbers from 1 to 3, got 1.5"),
+    ({"method": "lfilter"}, "'method' = 'lfilter'"),
+])
+def test_keep_and_method_are_validated(thesis, thesis_reference, options, message):
+    with pytest.raises(ConfigError, match=message):
+        robust_ilc(thesis["G_half"], thesis["C"], thesis["W1"], thesis_reference(DT)[:50], DT, 3, **options)

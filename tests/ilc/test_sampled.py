@@ -2,8 +2,9 @@ import control
 import numpy as np
 import pytest
 
-from ilc.sampled import finite_response, hold_equivalent, sampled_loop
+from ilc.sampled import Recursion, digital_loop, finite_response, hold_equivalent, sampled_loop
 from ilcbase.errors import ConfigError, ModelError
+from robust import tustin
 
 DT = 0.004
 
@@ -49,3 +50,26 @@ def test_loop_errors(thesis):
         sampled_loop(control.tf([1.0], [1.0]), control.tf([-1.0], [1.0]), DT, 10)
     with pytest.raises(ConfigError, match="'hold' = 'linear'"):
         hold_equivalent(thesis["Gn"], DT, "linear")
+
+
+@pytest.mark.parametrize("hold", ["zoh", "foh"])
+def test_recursion_gives_the_convolution_samples(thesis, hold):
+    # Two computations of the same hold equivalent (Markov parameters by FFT vs the state
+    # recursion): they differ by summation order only, so to rounding of the output's scale.
+    u = np.sin(0.37 * np.arange(700)) + 0.5   # u[0] != 0: the FOH offset matters
+    fft = finite_response(thesis["G_half"], DT, u.size, hold)(u)
+    recursion = finite_response(thesis["G_half"], DT, u.size, hold, method="recursive")
+    assert isinstance(recursion, Recursion)
+    np.testing.assert_allclose(recursion(u), fft, rtol=0, atol=1e-11 * np.abs(fft).max())
+
+
+def test_recursive_loops_give_the_convolution_loops(thesis):
+    yd, v = 100 * np.sin(0.02 * np.arange(500)), np.cos(0.05 * np.arange(500))
+    for build, controller in [(sampled_loop, thesis["C"]), (digital_loop, tustin(thesis["C"], DT))]:
+        fft = build(thesis["G_half"], controller, DT, yd.size)
+        recursive = build(thesis["G_half"], controller, DT, yd.size, method="recursive")
+        assert recursive.method == "recursive" and isinstance(recursive.learned, Recursion)
+        for a, b in [(recursive.reference(yd), fft.reference(yd)), (recursive.learned(v), fft.learned(v))]:
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-11 * np.abs(b).max())
+    with pytest.raises(ConfigError, match="'method' = 'lfilter'"):
+        sampled_loop(thesis["G_half"], thesis["C"], DT, 10, method="lfilter")
