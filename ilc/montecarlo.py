@@ -12,15 +12,16 @@ known in closed form (see :func:`random_delta`), so ||Delta||_inf <= 1 holds by 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 import control
 import numpy as np
 
 from ilcbase.artifacts import decode_system, encode_system
-from ilcbase.errors import ConfigError
+from ilcbase.errors import ConfigError, ModelError
 from ilcbase.lti import freqresp
 from ilcbase.progress import progress
-from robust import perturbed_plant, tustin
+from robust import perturbed_plant, sos_statespace, tustin
 
 from ._checks import (
     check_choice,
@@ -32,7 +33,7 @@ from ._checks import (
 )
 from .norms import rms
 from .robust_ilc import _learning, _trials, check_memory
-from .sampled import HOLDS, digital_loop, finite_response, hold_equivalent, is_discrete, loop_poles, sampled_loop
+from .sampled import HOLDS, METHODS, Recursion, digital_loop, finite_response, hold_equivalent, is_discrete, sampled_loop
 
 __all__ = ["MonteCarloResult", "random_delta", "monte_carlo"]
 
@@ -152,7 +153,7 @@ class MonteCarloResult:
 
 def monte_carlo(nominal, controller, W1, W2, reference, dt: float, iterations: int = 30, *,
                 samples: int = 200, seed: int = 0, orders=ORDERS, filter=None, hold: str = "zoh",
-                rtol: float = 1e-3, uncertainty: str = "continuous") -> MonteCarloResult:
+                rtol: float = 1e-3, uncertainty: str = "continuous", method: str = "auto") -> MonteCarloResult:
     """Robust ILC trials on ``samples`` random G = (1 + Delta W2) Gn, ||Delta||_inf <= 1.
 
     Parameters
@@ -179,6 +180,11 @@ def monte_carlo(nominal, controller, W1, W2, reference, dt: float, iterations: i
         G(z) = ZOH(Gn)(z) (1 + Delta(z) W2(z)) with Delta and W2 mapped by Tustin, so
         ||Delta(z)||_inf = ||Delta||_inf <= 1. A W2 fitted to sampled models (``robust.ucover``
         with ``dt``) bounds this set, not the continuous one.
+    method : {"auto", "recursive", "fft"}
+        How the trials run (:func:`ilc.robust_ilc`): only the norms are kept, so "auto" is
+        "recursive" (the loop and the learning law as state recursions, no horizon-long Markov
+        parameters per sample); "fft" is the convolution path. Same draws, same results to
+        rounding.
     """
     reference, dt = check_reference(reference), check_dt(dt)
     K, N = check_iterations(iterations), check_iterations(samples, "samples")
@@ -192,6 +198,7 @@ def monte_carlo(nominal, controller, W1, W2, reference, dt: float, iterations: i
     if not orders or any(o not in ORDERS for o in orders):
         raise ConfigError(f"'orders' = {orders!r}: expected a non-empty selection of {ORDERS}")
     check_choice(uncertainty, "uncertainty", UNCERTAINTY_SETS)
+    method = "recursive" if check_choice(method, "method", ("auto",) + METHODS) == "auto" else method
     if uncertainty == "sampled" and not digital:
         raise ConfigError("'uncertainty' = 'sampled' needs a discrete controller: the sampled set is that of a design "
                           "at the controller's sample time")
@@ -202,12 +209,12 @@ def monte_carlo(nominal, controller, W1, W2, reference, dt: float, iterations: i
     if digital:
         law = _learning(W1, dt)
         F = filter
-        learn, w1_d = (lambda u: law.update(np.zeros_like(u), u)), freqresp(law.implementation, omega)[:, 0, 0]
+        learn, w1_d = _law_update(law, method), freqresp(law.implementation, omega)[:, 0, 0]
     else:
         W1 = check_learning_filter(W1)
-        response = finite_response(W1, dt, reference.size, hold)
+        response = finite_response(W1, dt, reference.size, hold, method=method)
         learn, w1_d = (lambda u: response(u)[:, 0]), freqresp(hold_equivalent(W1, dt, hold), omega)[:, 0, 0]
-    rows = [_sample(plant(delta), C, F, learn, reference, dt, K, hold, omega, w1_d, rtol)
+    rows = [_sample(plant(delta), C, F, learn, reference, dt, K, hold, omega, w1_d, rtol, method)
             for delta, _ in progress(draws, desc="Monte Carlo", unit="Delta")]
     columns = list(zip(*rows))
     return MonteCarloResult(
@@ -232,17 +239,25 @@ def _gain(delta) -> float:
     return float(np.real(control.dcgain(delta))) if isinstance(delta, control.LTI) else float(delta)
 
 
-def _sample(G, C, F, learn, reference, dt, K, hold, omega, w1_d, rtol):
+def _law_update(law, method):
+    """V_{k+1} = W1 u_k by the exported sections: scipy's sosfilt, or the same sections' state space
+    (:func:`robust.sos_statespace`, the C code's recursion) run as a compiled recursion."""
+    if method == "fft":
+        return lambda u: law.update(np.zeros_like(u), u)
+    sections = sos_statespace(law.sos, law.dt)
+    recursion = Recursion.of(sections.A, sections.B, sections.C, sections.D)
+    return lambda u: recursion(u)[:, 0]
+
+
+def _sample(G, C, F, learn, reference, dt, K, hold, omega, w1_d, rtol, method="fft"):
     """(rms history, stable, converged, monotone, max rise, contraction peak) of one Delta."""
-    if is_discrete(C):
-        poles = loop_poles(G, C, filter=F)
-        if poles.size and np.abs(poles).max() >= 1:
-            return np.full(K, np.nan), False, False, False, np.nan, np.nan
-        loop = digital_loop(G, C, dt, reference.size, filter=F)
-    elif loop_poles(G, C, filter=F).real.max() >= 0:
+    build = digital_loop if is_discrete(C) else partial(sampled_loop, hold=hold)
+    try:   # the loop builders check stability from the closed loop they build
+        loop = build(G, C, dt, reference.size, filter=F, method=method)
+    except ModelError as error:
+        if "unstable" not in str(error):
+            raise
         return np.full(K, np.nan), False, False, False, np.nan, np.nan
-    else:
-        loop = sampled_loop(G, C, dt, reference.size, filter=F, hold=hold)
     record = _trials(loop, learn, reference, K, show=False, kept=[])
     history = record.rms
     rise = np.diff(history) / history[0] if K > 1 else np.zeros(1)
