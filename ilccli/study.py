@@ -10,7 +10,11 @@ final RMS error, and convergence (RMS(e_K - e_{K-1}) <= rtol RMS(e_1), as for
 :func:`ilc.monte_carlo`) and monotonicity. ``kind = "monte_carlo"`` instead runs
 :func:`ilc.monte_carlo` of one design (default the thesis's own link-2 controller) in chunks
 of ``chunk`` perturbations, chunk i drawn with seed ``seed + i``: the table has a row per
-chunk and the summary the converged fraction over all samples.
+chunk and the summary the converged fraction over all samples. When ``controller`` is an
+export artifact (``ilc export``, or a link's export of ``ilc run``), the run is that of the
+exported digital controller, as ``ilc simulate`` runs it: the sections at the export's sample
+time, its learning law, its plant and W2, and for a digital design the draws in the sampled set
+(:func:`ilc.monte_carlo`, ``uncertainty="sampled"``).
 
 Points are independent tasks. ``--scheduler local`` (default) starts a LocalCluster of worker
 processes on the loopback interface for the run; ``--scheduler tcp://HOST:PORT`` uses a
@@ -19,7 +23,9 @@ installed); ``--scheduler serial`` evaluates here, without Dask. A task returns 
 so the table does not depend on where a point ran. Each finished point is written at once
 (``points/<n>.json`` beside the study's artifact, atomically): a rerun after an interruption
 evaluates only the points without a result for the same study. The artifact ``study.json``
-holds the table (one row per point, in the points' order), the parameters and a summary.
+holds the table (one row per point, in the points' order), the parameters and a summary;
+``study.html`` and ``study.pdf`` beside it are its report section (:mod:`reports.study`: mu over
+a two-parameter grid, the convergence map, the table; ``--no-report`` skips them).
 
 STUDY.toml::
 
@@ -76,6 +82,8 @@ def register(subparsers) -> None:
                         "tcp://HOST:PORT: a running dask scheduler")
     parser.add_argument("--workers", type=_workers, metavar="N",
                         help="worker processes of the local cluster (default: the cores)")
+    parser.add_argument("--no-report", action="store_true",
+                        help="do not write study.html and study.pdf (the maps and the table) beside study.json")
     parser.set_defaults(handler=run)
 
 
@@ -94,10 +102,19 @@ def run(args) -> int:
     with case_lock(out):
         table = evaluate_study(study, out, _executor(args.scheduler, args.workers))
         path = _write(study, out, table)
+        written = [] if args.no_report else _report(path, out)
     summary = _summary(study, table)
     print(f"study '{study['name']}': {len(table)} points, {summary['text']}")
-    print(f"wrote {path}")
+    print(f"wrote {', '.join(str(p) for p in [path, *written])}")
     return 0
+
+
+def _report(path: Path, out: Path) -> list[Path]:
+    """The study's report section as its own small HTML and PDF (:func:`reports.study.write_study_report`)."""
+    from ilcbase.artifacts import read_artifact
+    from reports.study import write_study_report
+
+    return write_study_report(read_artifact(path, "study").payload, out)
 
 
 def load_study(path: str | Path) -> dict[str, Any]:
@@ -252,16 +269,46 @@ def evaluate_chunk(chunk: dict[str, int], settings: dict[str, Any]) -> dict[str,
     from ilcbase.artifacts import read_system
     from robust import performance_weight, uncertainty_weight
 
-    Gn, _ = _systems(settings)
-    C = read_system(_resolve(settings["controller"]))
-    W2 = uncertainty_weight(PARAMETERS["w2_tau"], PARAMETERS["w2_r0"], PARAMETERS["w2_rinf"])
+    source = _resolve(settings["controller"])
+    exported = _export(source, settings["dt"])
+    if exported is not None:
+        Gn, C, W1, W2, uncertainty = exported
+    else:
+        Gn, _ = _systems(settings)
+        C, W1, uncertainty = read_system(source), performance_weight("thesis"), "continuous"
+        W2 = uncertainty_weight(PARAMETERS["w2_tau"], PARAMETERS["w2_r0"], PARAMETERS["w2_rinf"])
     _, yd = sine_reference(settings["amplitude"], settings["omega"], settings["duration"], settings["dt"])
-    result = monte_carlo(Gn, C, performance_weight("thesis"), W2, yd, settings["dt"], int(settings["iterations"]),
-                         samples=chunk["samples"], seed=chunk["seed"], rtol=settings["rtol"])
+    result = monte_carlo(Gn, C, W1, W2, yd, settings["dt"], int(settings["iterations"]),
+                         samples=chunk["samples"], seed=chunk["seed"], rtol=settings["rtol"], uncertainty=uncertainty)
     final = result.rms[:, -1]
     return {"samples": int(chunk["samples"]), "converged": int(np.sum(result.converged)),
             "stable": int(np.sum(result.stable)), "monotone": int(np.sum(result.monotone)),
             "worst_rms": float(np.nanmax(final)) if np.any(np.isfinite(final)) else float("nan")}
+
+
+def _export(path: Path, dt: float):
+    """(Gn, sections, learning law, W2, uncertainty set) of an export artifact, else None."""
+    from ilcbase.artifacts import decode_system, read_artifact
+    from robust import DiscreteController, LearningLaw, learning_law
+
+    artifact = read_artifact(path, ("controller", "model", "export"))
+    if artifact.kind != "export":
+        return None
+    payload = artifact.payload
+    missing = [key for key in ("plant", "w2") if payload.get(key) is None]
+    if missing or (payload.get("learning") is None and payload.get("w1") is None):
+        raise ConfigError(f"'settings.controller' = '{path}': an export without {missing or ['learning', 'w1']}; "
+                          "the Monte Carlo needs the plant, W2 and the learning law the design was made for")
+    discrete = DiscreteController.from_dict(payload)
+    if not math.isclose(discrete.dt, dt, rel_tol=1e-12):
+        raise ConfigError(f"'settings.dt' = {dt!r}: the export '{path}' runs at dt = {discrete.dt:g} s; set "
+                          f"settings.dt = {discrete.dt:g}")
+    where = f"artifact '{path}', field"
+    law = LearningLaw.from_dict(payload["learning"]) if payload.get("learning") is not None else \
+        learning_law(decode_system(payload["w1"], f"{where} 'w1'"), dt)
+    uncertainty = "sampled" if discrete.source == "discrete design" else "continuous"
+    return (decode_system(payload["plant"], f"{where} 'plant'"), discrete.implementation, law,
+            decode_system(payload["w2"], f"{where} 'w2'"), uncertainty)
 
 
 def _task(item: tuple[dict, dict, str]) -> dict[str, Any]:

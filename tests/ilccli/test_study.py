@@ -43,10 +43,25 @@ def study_file(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def serial(study_file, tmp_path_factory):
+def serial_out(study_file, tmp_path_factory):
     out = tmp_path_factory.mktemp("serial")
     assert main(["-q", "study", str(study_file), "--scheduler", "serial", "--out", str(out)]) == 0
-    return read_artifact(out / "study.json", "study").payload
+    return out
+
+
+@pytest.fixture(scope="module")
+def serial(serial_out):
+    return read_artifact(serial_out / "study.json", "study").payload
+
+
+def test_the_study_writes_its_report_section(serial_out, serial):
+    # The 2 x 2 grid over w1_tau x w2_rinf: both maps and the table of the four points, in HTML and PDF.
+    html = (serial_out / "study.html").read_text()
+    assert html.count("<svg") == 2 and 'id="study-mu"' in html and 'id="study-converged"' in html
+    assert 'id="study-table"' in html
+    for row in serial["table"]:
+        assert f"{row['mu']:.4g}" in html
+    assert (serial_out / "study.pdf").read_bytes().startswith(b"%PDF")
 
 
 def test_grid_points_and_the_table(serial):
@@ -79,7 +94,8 @@ def _free_port() -> int:
 
 
 def test_a_local_cluster_gives_the_serial_table(study_file, serial, tmp_path):
-    assert main(["-q", "study", str(study_file), "--workers", "2", "--out", str(tmp_path)]) == 0
+    assert main(["-q", "study", str(study_file), "--workers", "2", "--out", str(tmp_path), "--no-report"]) == 0
+    assert not (tmp_path / "study.html").exists()
     _same_table(read_artifact(tmp_path / "study.json", "study").payload["table"], serial["table"])
 
 
@@ -99,7 +115,7 @@ def test_a_separate_scheduler_and_worker_give_the_serial_table(study_file, seria
                 if s.connect_ex(("127.0.0.1", port)) == 0:
                     break
             time.sleep(0.2)
-        assert main(["-q", "study", str(study_file), "--scheduler", address, "--out", str(tmp_path)]) == 0
+        assert main(["-q", "study", str(study_file), "--scheduler", address, "--out", str(tmp_path), "--no-report"]) == 0
         _same_table(read_artifact(tmp_path / "study.json", "study").payload["table"], serial["table"])
     finally:
         for process in (worker, scheduler):
