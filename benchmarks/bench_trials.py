@@ -18,7 +18,7 @@ paths is compared.
 Monte Carlo (issue 13 item 2): ``ilc.monte_carlo`` with ``--draws`` draws in the sampled set
 (the default of ``ilc run`` for an export), 30 trials of 5,001 samples, on the thesis
 controller at 4 ms (Tustin) and its learning law: ``method="fft"`` (today) against the default
-(recursive), CPU time of each in this process, and the largest difference of the RMS histories
+(``"batch"``: the draws' trials vectorized), CPU time of each in this process, and the largest difference of the RMS histories
 and contraction peaks, relative.
 """
 
@@ -93,15 +93,15 @@ def mc_part(draws: int) -> None:
     Cd, law = discretize(C, dt).implementation, learning_law(W1, dt)
     monte_carlo(Gn, Cd, law, W2, yd[:50], dt, 2, samples=2, uncertainty="sampled")   # compile / load the kernel
     runs, cpu = {}, {}
-    for method in ("fft", "recursive"):
+    for method in ("fft", "batch"):
         start = time.process_time()
         runs[method] = monte_carlo(Gn, Cd, law, W2, yd, dt, 30, samples=draws, uncertainty="sampled", method=method)
         cpu[method] = time.process_time() - start
-    old, new = runs["fft"], runs["recursive"]
+    old, new = runs["fft"], runs["batch"]
     diff = np.nanmax(np.abs(new.rms - old.rms) / np.abs(old.rms))
     peak = np.nanmax(np.abs(new.contraction_peak - old.contraction_peak) / np.abs(old.contraction_peak))
-    print(f"  today (fft): {cpu['fft']:.2f} s CPU; recursive: {cpu['recursive']:.2f} s CPU; ratio "
-          f"{cpu['fft'] / cpu['recursive']:.2f}x; converged {new.fraction_converged:.3f} (today "
+    print(f"  today (fft): {cpu['fft']:.2f} s CPU; batch (the default): {cpu['batch']:.2f} s CPU; ratio "
+          f"{cpu['fft'] / cpu['batch']:.2f}x; converged {new.fraction_converged:.3f} (today "
           f"{old.fraction_converged:.3f}); max relative difference: RMS {diff:.2e}, contraction peak {peak:.2e}")
 
 

@@ -16,6 +16,8 @@ from functools import partial
 
 import control
 import numpy as np
+import scipy.fft
+import scipy.signal
 
 from ilcbase.artifacts import decode_system, encode_system
 from ilcbase.errors import ConfigError, ModelError
@@ -180,11 +182,13 @@ def monte_carlo(nominal, controller, W1, W2, reference, dt: float, iterations: i
         G(z) = ZOH(Gn)(z) (1 + Delta(z) W2(z)) with Delta and W2 mapped by Tustin, so
         ||Delta(z)||_inf = ||Delta||_inf <= 1. A W2 fitted to sampled models (``robust.ucover``
         with ``dt``) bounds this set, not the continuous one.
-    method : {"auto", "recursive", "fft"}
-        How the trials run (:func:`ilc.robust_ilc`): only the norms are kept, so "auto" is
-        "recursive" (the loop and the learning law as state recursions, no horizon-long Markov
-        parameters per sample); "fft" is the convolution path. Same draws, same results to
-        rounding.
+    method : {"auto", "batch", "recursive", "fft"}
+        How the trials run. "fft": draw by draw, by FFT convolution with the horizon's Markov
+        parameters (the path of :func:`ilc.robust_ilc`). "recursive": draw by draw, the loop and
+        the learning law as state recursions. "batch" (= "auto"): the draws' trials together,
+        in blocks of draws: each loop's response to y_d and its pulse response by its
+        recursion, then every trial of the block as one FFT convolution and one learning-law
+        pass over a (draws x samples) array. Same draws, same results to rounding.
     """
     reference, dt = check_reference(reference), check_dt(dt)
     K, N = check_iterations(iterations), check_iterations(samples, "samples")
@@ -198,7 +202,7 @@ def monte_carlo(nominal, controller, W1, W2, reference, dt: float, iterations: i
     if not orders or any(o not in ORDERS for o in orders):
         raise ConfigError(f"'orders' = {orders!r}: expected a non-empty selection of {ORDERS}")
     check_choice(uncertainty, "uncertainty", UNCERTAINTY_SETS)
-    method = "recursive" if check_choice(method, "method", ("auto",) + METHODS) == "auto" else method
+    method = "batch" if check_choice(method, "method", ("auto", "batch") + METHODS) == "auto" else method
     if uncertainty == "sampled" and not digital:
         raise ConfigError("'uncertainty' = 'sampled' needs a discrete controller: the sampled set is that of a design "
                           "at the controller's sample time")
@@ -212,10 +216,15 @@ def monte_carlo(nominal, controller, W1, W2, reference, dt: float, iterations: i
         learn, w1_d = _law_update(law, method), freqresp(law.implementation, omega)[:, 0, 0]
     else:
         W1 = check_learning_filter(W1)
-        response = finite_response(W1, dt, reference.size, hold, method=method)
-        learn, w1_d = (lambda u: response(u)[:, 0]), freqresp(hold_equivalent(W1, dt, hold), omega)[:, 0, 0]
-    rows = [_sample(plant(delta), C, F, learn, reference, dt, K, hold, omega, w1_d, rtol, method)
-            for delta, _ in progress(draws, desc="Monte Carlo", unit="Delta")]
+        response = finite_response(W1, dt, reference.size, hold, method="fft" if method == "batch" else method)
+        learn = response.many if method == "batch" else (lambda u: response(u)[:, 0])
+        w1_d = freqresp(hold_equivalent(W1, dt, hold), omega)[:, 0, 0]
+    build = partial(_loop_or_none, C=C, F=F, dt=dt, n=reference.size, hold=hold,
+                    method="recursive" if method == "batch" else method)
+    rows = []
+    for block in _blocks(progress(draws, desc="Monte Carlo", unit="Delta"), _BLOCK if method == "batch" else 1):
+        loops = [build(plant(delta)) for delta, _ in block]
+        rows += _block_rows(loops, learn, reference, K, omega, w1_d, rtol, method)
     columns = list(zip(*rows))
     return MonteCarloResult(
         seed=int(seed), deltas=[d for d, _ in draws], orders=np.array([orders[i % len(orders)] for i in range(N)]),
@@ -244,24 +253,92 @@ def _law_update(law, method):
     (:func:`robust.sos_statespace`, the C code's recursion) run as a compiled recursion."""
     if method == "fft":
         return lambda u: law.update(np.zeros_like(u), u)
+    if method == "batch":   # rows of a (draws x samples) array, as law.update does one
+        return lambda u: scipy.signal.sosfilt(law.sos, u, axis=-1)
     sections = sos_statespace(law.sos, law.dt)
     recursion = Recursion.of(sections.A, sections.B, sections.C, sections.D)
     return lambda u: recursion(u)[:, 0]
 
 
-def _sample(G, C, F, learn, reference, dt, K, hold, omega, w1_d, rtol, method="fft"):
-    """(rms history, stable, converged, monotone, max rise, contraction peak) of one Delta."""
+def _loop_or_none(G, C, F, dt, n, hold, method):
+    """The trial loop of one draw, None when it is unstable (the builders check the closed loop)."""
     build = digital_loop if is_discrete(C) else partial(sampled_loop, hold=hold)
-    try:   # the loop builders check stability from the closed loop they build
-        loop = build(G, C, dt, reference.size, filter=F, method=method)
+    try:
+        return build(G, C, dt, n, filter=F, method=method)
     except ModelError as error:
         if "unstable" not in str(error):
             raise
-        return np.full(K, np.nan), False, False, False, np.nan, np.nan
-    record = _trials(loop, learn, reference, K, show=False, kept=[])
-    history = record.rms
+        return None
+
+
+def _blocks(items, size):
+    block = []
+    for item in items:
+        block.append(item)
+        if len(block) == size:
+            yield block
+            block = []
+    if block:
+        yield block
+
+
+def _block_rows(loops, learn, reference, K, omega, w1_d, rtol, method):
+    """The rows of a block of draws (None: an unstable loop), trials draw by draw or together."""
+    stable = [loop for loop in loops if loop is not None]
+    if method == "batch":
+        histories, changes = _batch_trials(stable, learn, reference, K) if stable else ([], [])
+    else:
+        records = [_trials(loop, learn, reference, K, show=False, kept=[]) for loop in stable]
+        histories, changes = [r.rms for r in records], [r.change for r in records]
+    results = iter(zip(stable, histories, changes))
+    return [_row(*next(results), K, omega, w1_d, rtol) if loop is not None else
+            (np.full(K, np.nan), False, False, False, np.nan, np.nan) for loop in loops]
+
+
+def _row(loop, history, change, K, omega, w1_d, rtol):
+    """(rms history, stable, converged, monotone, max rise, contraction peak) of one stable draw."""
     rise = np.diff(history) / history[0] if K > 1 else np.zeros(1)
-    change = record.change / history[0] if K > 1 else np.inf
+    change = change / history[0] if K > 1 else np.inf
     converged = bool(change <= rtol)
     peak = float(np.max(np.abs(w1_d * freqresp(loop.discrete, omega)[:, 1, 0])))
     return history, True, converged, bool(np.all(rise <= 1e-12)), float(max(rise.max(), 0.0)), peak
+
+
+# Draws whose trials run together: 64 x (2 x 5,000) complex spectra of a 5,001-sample trial is
+# about 10 MB, and the FFTs of a block cost a small part of the Python work they replace.
+_BLOCK = 64
+
+
+def _batch_trials(loops, learn, reference, K):
+    """RMS histories (D, K) and RMS(e_K - e_{K-1}) (D,) of D loops' trials, computed together.
+
+    Each loop's response to y_d and its pulse response (the Markov parameters, plus the FOH
+    equivalent's initial-state term where V is held by FOH) come from its recursion; a trial of
+    all D draws is then one FFT convolution of the (D, N) learned inputs and one call of the
+    learning law ``learn`` on the (D, N) commands, exactly the convolution of the "fft" path.
+    """
+    n = reference.size
+    size = scipy.fft.next_fast_len(2 * n - 1, real=True)
+    pulse = np.zeros(n)
+    pulse[0] = 1.0
+    base = np.stack([loop.reference(reference) for loop in loops])
+    markov = np.stack([_at_rest(loop.learned)(pulse) for loop in loops])
+    initial = np.stack([loop.learned(pulse) for loop in loops]) - markov   # zero unless V is held by FOH
+    spectra = scipy.fft.rfft(markov, size, axis=1)
+    V = np.zeros((len(loops), n))
+    history, previous = np.empty((len(loops), K)), None
+    for k in range(K):
+        out = base + scipy.fft.irfft(spectra * scipy.fft.rfft(V, size, axis=1)[:, :, None], size, axis=1)[:, :n]
+        if initial.any():
+            out += initial * V[:, :1, None]
+        e = out[:, :, 0]
+        history[:, k] = rms(e)
+        if k == K - 2:
+            previous = e.copy()
+        V = learn(np.ascontiguousarray(out[:, :, 1]))
+    return history, (rms(e - previous) if K > 1 else np.full(len(loops), np.nan))
+
+
+def _at_rest(recursion: Recursion) -> Recursion:
+    """The same recursion with no initial-state offset: its pulse response is the Markov parameters."""
+    return Recursion.of(recursion.A, recursion.B, recursion.C, recursion.D)

@@ -92,6 +92,13 @@ class FiniteResponse:
         y = scipy.fft.irfft(np.einsum("fpm,fm->fp", self._spectrum, spectrum_u), self._size, axis=0)[:n]
         return y + self.initial @ u2[0]
 
+    def many(self, u: np.ndarray) -> np.ndarray:
+        """Outputs (D, n) of a single-input single-output response for D inputs ``u`` (D, n) at once."""
+        n = self.markov.shape[0]
+        spectrum_u = scipy.fft.rfft(u, self._size, axis=-1)
+        y = scipy.fft.irfft(self._spectrum[None, :, 0, 0] * spectrum_u, self._size, axis=-1)[:, :n]
+        return y + self.initial[None, :, 0, 0] * u[:, :1]
+
 
 @dataclass(frozen=True)
 class Recursion:

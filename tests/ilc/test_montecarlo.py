@@ -136,20 +136,31 @@ def test_the_sampled_set_needs_a_discrete_controller(thesis, thesis_reference):
 
 
 def test_recursive_monte_carlo_matches_the_fft_path(thesis, thesis_reference):
-    # Same draws, the trials by recursion or by FFT convolution (and for the digital loop the
-    # learning law by its sections' state space or by sosfilt): equal to rounding; 1e-9 is the
+    # Same draws, the trials draw by draw by FFT convolution or by recursion (the digital learning
+    # law by its sections' state space or by sosfilt), or all draws together ("auto" = "batch"):
+    # equal to rounding; 1e-9 is the
     # issue's bound. W2 scaled by 10 makes some draws' loops unstable: both paths must see the same.
     from robust import discretize, learning_law
 
     yd = thesis_reference(DT)[:500]
     digital, law = discretize(thesis["C"], DT).implementation, learning_law(thesis["W1"], DT)
     for controller, W1, uncertainty in [(thesis["C"], thesis["W1"], "continuous"), (digital, law, "sampled")]:
-        runs = [monte_carlo(thesis["Gn"], controller, W1, 10 * thesis["W2"], yd, DT, 4, samples=6, seed=2,
-                            uncertainty=uncertainty, method=method) for method in ("fft", "recursive")]
-        np.testing.assert_array_equal(runs[0].stable, runs[1].stable)
-        assert 0 < runs[1].stable.sum() < 6
-        np.testing.assert_allclose(runs[1].rms, runs[0].rms, rtol=1e-9)   # NaN rows where unstable, on both
-        np.testing.assert_allclose(runs[1].contraction_peak, runs[0].contraction_peak, rtol=1e-9)
-        np.testing.assert_array_equal(runs[0].converged, runs[1].converged)
+        fft, *others = [monte_carlo(thesis["Gn"], controller, W1, 10 * thesis["W2"], yd, DT, 4, samples=6, seed=2,
+                                    uncertainty=uncertainty, method=method) for method in ("fft", "recursive", "auto")]
+        assert 0 < fft.stable.sum() < 6
+        for run in others:
+            np.testing.assert_array_equal(run.stable, fft.stable)
+            np.testing.assert_allclose(run.rms, fft.rms, rtol=1e-9)   # NaN rows where unstable, on both
+            np.testing.assert_allclose(run.contraction_peak, fft.contraction_peak, rtol=1e-9)
+            np.testing.assert_array_equal(run.converged, fft.converged)
     with pytest.raises(ConfigError, match="'method' = 'lfilter'"):
         monte_carlo(thesis["Gn"], thesis["C"], thesis["W1"], thesis["W2"], yd, DT, samples=2, method="lfilter")
+
+
+def test_batched_trials_with_a_foh_held_learned_input(thesis, thesis_reference):
+    # With hold = "foh" the learned path has the FOH equivalent's initial-state term, which the
+    # batched convolution adds separately: it must still give the draw-by-draw FFT results.
+    yd = thesis_reference(DT)[:300]
+    runs = [monte_carlo(thesis["Gn"], thesis["C"], thesis["W1"], thesis["W2"], yd, DT, 3, samples=3, seed=4,
+                        hold="foh", method=method) for method in ("fft", "batch")]
+    np.testing.assert_allclose(runs[1].rms, runs[0].rms, rtol=1e-9)

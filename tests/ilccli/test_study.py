@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from ilcbase.artifacts import read_artifact
@@ -196,3 +197,36 @@ def test_bad_studies_are_refused_naming_the_key(tmp_path, text, message):
 def test_an_unknown_scheduler_is_refused():
     with pytest.raises(ConfigError, match="--scheduler 'mpi': expected local, serial or tcp://HOST:PORT"):
         _executor("mpi", None)
+
+
+def test_a_monte_carlo_study_of_an_export_runs_the_exported_digital_loop(tmp_path, capsys):
+    # The export's sections, learning law, plant and W2: the study's counts are those of
+    # ilc.monte_carlo on the same systems and seeds (a Tustin export of a continuous design
+    # draws in the continuous set, as `ilc simulate` does).
+    import ilcdata
+    from ilc import monte_carlo, sine_reference
+    from ilcbase.artifacts import decode_system
+    from robust import read_export, read_learning
+
+    prefix = tmp_path / "thesis"
+    assert main(["-q", "export", str(ilcdata.path("thesis-controller.json")), "--dt", "0.004", "--plant",
+                 str(ilcdata.path("thesis-g2r.json")), "--w1", "thesis", "--w2", "tau=0.01,r0=0.5,rinf=2",
+                 "--format", "json", "-o", str(prefix)]) == 0
+    export = prefix.with_suffix(".json")
+    path = tmp_path / "mc.toml"
+    path.write_text(f'[study]\nname = "mcx"\nkind = "monte_carlo"\nsamples = 4\nseed = 5\n[settings]\n'
+                    f'controller = "{export}"\nchunk = 2\niterations = 3\nduration = 1.0\nrtol = 0.5\n')
+    assert main(["-q", "study", str(path), "--scheduler", "serial", "--out", str(tmp_path / "o"), "--no-report"]) == 0
+    table = read_artifact(tmp_path / "o" / "study.json", "study").payload["table"]
+    payload = read_artifact(export, "export").payload
+    Gn, W2 = decode_system(payload["plant"], "plant"), decode_system(payload["w2"], "w2")
+    _, yd = sine_reference(100.0, 0.1571, 1.0, 0.004)
+    for row in table:
+        direct = monte_carlo(Gn, read_export(export).implementation, read_learning(export), W2, yd, 0.004, 3,
+                             samples=2, seed=row["seed"], rtol=0.5)
+        assert row["converged"] == int(direct.converged.sum()) and row["stable"] == int(direct.stable.sum())
+        assert row["worst_rms"] == pytest.approx(float(np.nanmax(direct.rms[:, -1])), rel=1e-12)
+    path.write_text(path.read_text().replace("chunk = 2", "chunk = 2\ndt = 0.002"))
+    capsys.readouterr()
+    assert main(["-q", "study", str(path), "--scheduler", "serial", "--out", str(tmp_path / "o2"), "--no-report"]) == 2
+    assert "'settings.dt' = 0.002: the export" in capsys.readouterr().err
