@@ -1,11 +1,13 @@
 """The ILC simulator: robust ILC trials, classical ILC laws, the 2-DOF manipulator, adaptive ILC."""
 
 from .sampled import (
-    HOLDS, FiniteResponse, RigEffects, SampledLoop, digital_loop, finite_response, hold_equivalent, loop_poles,
-    rig_trial, sampled_loop,
+    HOLDS, METHODS, FiniteResponse, Recursion, RigEffects, SampledLoop, digital_loop, finite_response, hold_equivalent,
+    loop_poles, rig_trial, sampled_loop,
 )
 from .norms import rms, sup
-from .robust_ilc import Contraction, RobustILCResult, check_memory, frequency_contraction, limit_error, robust_ilc
+from .robust_ilc import (
+    KEEP, Contraction, RobustILCResult, check_memory, frequency_contraction, limit_error, robust_ilc,
+)
 from .classical import (
     ClassicalILCResult, UpdateLaw, classical_ilc, contraction_factor, d_type, initial_error_limit, pd_type, pid_type,
 )
@@ -30,7 +32,10 @@ from .arm_ilc import ArmILCResult, ArmStudy, arm_loop, arm_study, random_arm, ro
 
 __all__ = [
     "HOLDS",
+    "METHODS",
+    "KEEP",
     "FiniteResponse",
+    "Recursion",
     "SampledLoop",
     "finite_response",
     "hold_equivalent",

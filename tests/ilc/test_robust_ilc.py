@@ -405,3 +405,16 @@ def test_keep_norms_with_rig_effects(thesis, exported, thesis_reference):
 def test_keep_and_method_are_validated(thesis, thesis_reference, options, message):
     with pytest.raises(ConfigError, match=message):
         robust_ilc(thesis["G_half"], thesis["C"], thesis["W1"], thesis_reference(DT)[:50], DT, 3, **options)
+
+
+def test_the_error_plot_of_a_lean_run_shows_the_kept_trials(thesis, thesis_reference):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    lean = robust_ilc(thesis["G_half"], thesis["C"], thesis["W1"], thesis_reference(DT)[:200], DT, 4, keep="norms",
+                      keep_trials=[2, 4])
+    plot = lean.plot("error")
+    labels = [line.get_label() for line in plot.axes[0, 0].get_lines()]
+    assert "trial 2" in labels and "trial 4" in labels and "trial 1" not in labels
+    with pytest.raises(ConfigError, match="trial 3: its signals were not kept"):
+        lean.plot("error", trials=3)
