@@ -11,14 +11,17 @@ record of ``--samples`` samples of y_d = 100 sin(0.1571 t), ``--trials`` trials:
   per trial, every trial kept, the limit (5.2) by ``forced_response``);
 - the recursive path: ``robust_ilc(method="recursive", keep="norms", keep_trials=(1, K))``.
 Each runs in its own process (so that the peak resident memory, ``ru_maxrss``, is its own),
-after a warm-up on 50 samples (imports; numba's cached kernel loads), then twice: with 1 trial and with K, so that the per-trial time is (T_K - T_1) / (K - 1) and the
+after a warm-up on 50 samples (imports; numba's cached kernel loads), then twice: with 1 trial
+and with K, so that the per-trial time is (T_K - T_1) / (K - 1) and the
 setup (sampling, limit, contraction) is T_1 minus one trial. The RMS of every trial of the two
 paths is compared.
 
 Monte Carlo (issue 13 item 2): ``ilc.monte_carlo`` with ``--draws`` draws in the sampled set
 (the default of ``ilc run`` for an export), 30 trials of 5,001 samples, on the thesis
-controller at 4 ms (Tustin) and its learning law: ``method="fft"`` (today) against the default
-(``"batch"``: the draws' trials vectorized), CPU time of each in this process, and the largest difference of the RMS histories
+controller at 4 ms (Tustin) and its learning law, or with ``--export`` the systems of an export
+artifact (a run's ``link2/export/export.json``: what ``ilc run`` draws 200 times):
+``method="fft"`` (today) against the default (``"batch"``: the draws' trials vectorized), CPU
+time of each in this process, and the largest difference of the RMS histories
 and contraction peaks, relative.
 """
 
@@ -73,7 +76,8 @@ def long_part(samples: int, trials: int) -> None:
         t1, tk = r["times"]
         per_trial = (tk - t1) / max(trials - 1, 1)
         r["per_trial"] = per_trial
-        print(f"  {label:32s}: {trials} trials {tk:7.2f} s, per trial {per_trial:.3f} s, setup {t1 - per_trial:6.2f} s, "
+        print(f"  {label:32s}: {trials} trials {tk:7.2f} s, per trial {per_trial:.3f} s, "
+              f"setup {t1 - per_trial:6.2f} s, "
               f"peak RSS {r['peak'] / 2**30:.2f} GiB, signal rows kept {r['rows']}")
     old, new = results["fft"], results["recursive"]
     diff = np.max(np.abs(np.subtract(new["rms"], old["rms"])) / np.abs(old["rms"]))
@@ -83,14 +87,27 @@ def long_part(samples: int, trials: int) -> None:
           f"max relative RMS difference {diff:.2e}, limit RMS {limit:.2e} (target <= 1e-9)")
 
 
-def mc_part(draws: int) -> None:
+def _exported(path):
+    """Gn, the sections, the learning law and W2 of an export artifact (what ``ilc run`` simulates)."""
+    from ilcbase.artifacts import decode_system, read_artifact
+    from robust import read_export, read_learning
+
+    payload = read_artifact(path, "export").payload
+    return (decode_system(payload["plant"], "plant"), read_export(path).implementation, read_learning(path),
+            decode_system(payload["w2"], "w2"))
+
+
+def mc_part(draws: int, export) -> None:
     from ilc import monte_carlo
     from robust import discretize, learning_law
 
-    Gn, C, W2, W1 = _thesis()
     dt = 0.004
     yd = 100.0 * np.sin(0.1571 * dt * np.arange(5001))
-    Cd, law = discretize(C, dt).implementation, learning_law(W1, dt)
+    if export:
+        Gn, Cd, law, W2 = _exported(export)
+    else:
+        Gn, C, W2, W1 = _thesis()
+        Cd, law = discretize(C, dt).implementation, learning_law(W1, dt)
     monte_carlo(Gn, Cd, law, W2, yd[:50], dt, 2, samples=2, uncertainty="sampled")   # compile / load the kernel
     runs, cpu = {}, {}
     for method in ("fft", "batch"):
@@ -114,6 +131,8 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=1_000_000, help="samples of the long record")
     parser.add_argument("--trials", type=int, default=30, help="trials of the long record")
     parser.add_argument("--draws", type=int, default=200, help="Monte Carlo draws")
+    parser.add_argument("--export", help="Monte Carlo of this export artifact (e.g. an ilc run's "
+                        "link2/export/export.json) instead of the Tustin thesis controller")
     args = parser.parse_args()
     print(f"load: {' '.join(f'{x:.2f}' for x in os.getloadavg())} (1, 5, 15 min); "
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}")
@@ -121,8 +140,9 @@ def main() -> None:
         print(f"long record: {args.samples} samples, {args.trials} trials")
         long_part(args.samples, args.trials)
     if args.part in ("mc", "all"):
-        print(f"Monte Carlo: {args.draws} draws, sampled set, 30 trials x 5001 samples")
-        mc_part(args.draws)
+        print(f"Monte Carlo of {args.export or 'the thesis controller at 4 ms'}: {args.draws} draws, sampled set, "
+              "30 trials x 5001 samples")
+        mc_part(args.draws, args.export)
 
 
 if __name__ == "__main__":

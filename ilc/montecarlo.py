@@ -35,7 +35,9 @@ from ._checks import (
 )
 from .norms import rms
 from .robust_ilc import _learning, _trials, check_memory
-from .sampled import HOLDS, METHODS, Recursion, digital_loop, finite_response, hold_equivalent, is_discrete, sampled_loop
+from .sampled import (
+    HOLDS, METHODS, Recursion, digital_loop, finite_response, hold_equivalent, is_discrete, sampled_loop,
+)
 
 __all__ = ["MonteCarloResult", "random_delta", "monte_carlo"]
 
@@ -211,14 +213,8 @@ def monte_carlo(nominal, controller, W1, W2, reference, dt: float, iterations: i
     plant = _sampled_set(Gn, W2, dt) if uncertainty == "sampled" else (lambda delta: perturbed_plant(Gn, W2, delta))
     omega = np.logspace(-3, np.log10(np.pi / dt), 400)
     if digital:
-        law = _learning(W1, dt)
         F = filter
-        learn, w1_d = _law_update(law, method), freqresp(law.implementation, omega)[:, 0, 0]
-    else:
-        W1 = check_learning_filter(W1)
-        response = finite_response(W1, dt, reference.size, hold, method="fft" if method == "batch" else method)
-        learn = response.many if method == "batch" else (lambda u: response(u)[:, 0])
-        w1_d = freqresp(hold_equivalent(W1, dt, hold), omega)[:, 0, 0]
+    learn, w1_d = _learning_pass(W1, digital, dt, reference.size, hold, method, omega)
     build = partial(_loop_or_none, C=C, F=F, dt=dt, n=reference.size, hold=hold,
                     method="recursive" if method == "batch" else method)
     rows = []
@@ -246,6 +242,18 @@ def _sampled_set(Gn, W2, dt):
 
 def _gain(delta) -> float:
     return float(np.real(control.dcgain(delta))) if isinstance(delta, control.LTI) else float(delta)
+
+
+def _learning_pass(W1, digital, dt, n, hold, method, omega):
+    """``learn``: V_{k+1} from a trial's command (a (draws x samples) array with "batch"), and
+    the learning filter at ``omega`` as the trials run it (both the same for every draw)."""
+    if digital:
+        law = _learning(W1, dt)
+        return _law_update(law, method), freqresp(law.implementation, omega)[:, 0, 0]
+    W1 = check_learning_filter(W1)
+    response = finite_response(W1, dt, n, hold, method="fft" if method == "batch" else method)
+    learn = response.many if method == "batch" else (lambda u: response(u)[:, 0])
+    return learn, freqresp(hold_equivalent(W1, dt, hold), omega)[:, 0, 0]
 
 
 def _law_update(law, method):

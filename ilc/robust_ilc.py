@@ -52,7 +52,8 @@ from .sampled import (
     is_discrete, rig_trial, sampled_loop,
 )
 
-__all__ = ["KEEP", "Contraction", "RobustILCResult", "robust_ilc", "limit_error", "frequency_contraction", "check_memory"]
+__all__ = ["KEEP", "Contraction", "RobustILCResult", "robust_ilc", "limit_error", "frequency_contraction",
+           "check_memory"]
 
 # Refuse a run whose trial records (errors, inputs, learned inputs: 3 x K x N doubles) would
 # take more than this fraction of the machine's memory.

@@ -47,7 +47,8 @@ from robust import tustin
 from ._checks import check_choice, check_continuous_siso, check_dt
 
 __all__ = [
-    "HOLDS", "METHODS", "FiniteResponse", "Recursion", "SampledLoop", "RigEffects", "finite_response", "hold_equivalent", "loop_poles",
+    "HOLDS", "METHODS", "FiniteResponse", "Recursion", "SampledLoop", "RigEffects", "finite_response", "hold_equivalent",
+    "loop_poles",
     "sampled_loop", "digital_loop", "rig_trial",
 ]
 
