@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from ilcbase.artifacts import read_artifact
@@ -43,10 +44,25 @@ def study_file(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def serial(study_file, tmp_path_factory):
+def serial_out(study_file, tmp_path_factory):
     out = tmp_path_factory.mktemp("serial")
     assert main(["-q", "study", str(study_file), "--scheduler", "serial", "--out", str(out)]) == 0
-    return read_artifact(out / "study.json", "study").payload
+    return out
+
+
+@pytest.fixture(scope="module")
+def serial(serial_out):
+    return read_artifact(serial_out / "study.json", "study").payload
+
+
+def test_the_study_writes_its_report_section(serial_out, serial):
+    # The 2 x 2 grid over w1_tau x w2_rinf: both maps and the table of the four points, in HTML and PDF.
+    html = (serial_out / "study.html").read_text()
+    assert html.count("<svg") == 2 and 'id="study-mu"' in html and 'id="study-converged"' in html
+    assert 'id="study-table"' in html
+    for row in serial["table"]:
+        assert f"{row['mu']:.4g}" in html
+    assert (serial_out / "study.pdf").read_bytes().startswith(b"%PDF")
 
 
 def test_grid_points_and_the_table(serial):
@@ -79,7 +95,8 @@ def _free_port() -> int:
 
 
 def test_a_local_cluster_gives_the_serial_table(study_file, serial, tmp_path):
-    assert main(["-q", "study", str(study_file), "--workers", "2", "--out", str(tmp_path)]) == 0
+    assert main(["-q", "study", str(study_file), "--workers", "2", "--out", str(tmp_path), "--no-report"]) == 0
+    assert not (tmp_path / "study.html").exists()
     _same_table(read_artifact(tmp_path / "study.json", "study").payload["table"], serial["table"])
 
 
@@ -99,7 +116,7 @@ def test_a_separate_scheduler_and_worker_give_the_serial_table(study_file, seria
                 if s.connect_ex(("127.0.0.1", port)) == 0:
                     break
             time.sleep(0.2)
-        assert main(["-q", "study", str(study_file), "--scheduler", address, "--out", str(tmp_path)]) == 0
+        assert main(["-q", "study", str(study_file), "--scheduler", address, "--out", str(tmp_path), "--no-report"]) == 0
         _same_table(read_artifact(tmp_path / "study.json", "study").payload["table"], serial["table"])
     finally:
         for process in (worker, scheduler):
@@ -180,3 +197,36 @@ def test_bad_studies_are_refused_naming_the_key(tmp_path, text, message):
 def test_an_unknown_scheduler_is_refused():
     with pytest.raises(ConfigError, match="--scheduler 'mpi': expected local, serial or tcp://HOST:PORT"):
         _executor("mpi", None)
+
+
+def test_a_monte_carlo_study_of_an_export_runs_the_exported_digital_loop(tmp_path, capsys):
+    # The export's sections, learning law, plant and W2: the study's counts are those of
+    # ilc.monte_carlo on the same systems and seeds (a Tustin export of a continuous design
+    # draws in the continuous set, as `ilc simulate` does).
+    import ilcdata
+    from ilc import monte_carlo, sine_reference
+    from ilcbase.artifacts import decode_system
+    from robust import read_export, read_learning
+
+    prefix = tmp_path / "thesis"
+    assert main(["-q", "export", str(ilcdata.path("thesis-controller.json")), "--dt", "0.004", "--plant",
+                 str(ilcdata.path("thesis-g2r.json")), "--w1", "thesis", "--w2", "tau=0.01,r0=0.5,rinf=2",
+                 "--format", "json", "-o", str(prefix)]) == 0
+    export = prefix.with_suffix(".json")
+    path = tmp_path / "mc.toml"
+    path.write_text(f'[study]\nname = "mcx"\nkind = "monte_carlo"\nsamples = 4\nseed = 5\n[settings]\n'
+                    f'controller = "{export}"\nchunk = 2\niterations = 3\nduration = 1.0\nrtol = 0.5\n')
+    assert main(["-q", "study", str(path), "--scheduler", "serial", "--out", str(tmp_path / "o"), "--no-report"]) == 0
+    table = read_artifact(tmp_path / "o" / "study.json", "study").payload["table"]
+    payload = read_artifact(export, "export").payload
+    Gn, W2 = decode_system(payload["plant"], "plant"), decode_system(payload["w2"], "w2")
+    _, yd = sine_reference(100.0, 0.1571, 1.0, 0.004)
+    for row in table:
+        direct = monte_carlo(Gn, read_export(export).implementation, read_learning(export), W2, yd, 0.004, 3,
+                             samples=2, seed=row["seed"], rtol=0.5)
+        assert row["converged"] == int(direct.converged.sum()) and row["stable"] == int(direct.stable.sum())
+        assert row["worst_rms"] == pytest.approx(float(np.nanmax(direct.rms[:, -1])), rel=1e-12)
+    path.write_text(path.read_text().replace("chunk = 2", "chunk = 2\ndt = 0.002"))
+    capsys.readouterr()
+    assert main(["-q", "study", str(path), "--scheduler", "serial", "--out", str(tmp_path / "o2"), "--no-report"]) == 2
+    assert "'settings.dt' = 0.002: the export" in capsys.readouterr().err
