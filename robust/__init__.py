@@ -23,6 +23,7 @@ from .reduce import ReductionResult, balanced_reduction, balred, hankel_singular
 from .dksyn import DKIteration, MusynResult, musyn
 from .rilc import ReducedController, RilcDesign, design_rilc
 from .decentralized import DecentralizedDesign, coupled_loop_poles, coupled_mu, decentralized_rilc, inner_closed
+from .mimo_design import MimoDesign, mimo_rilc
 
 __all__ = [
     "parse_tf",
@@ -98,4 +99,7 @@ __all__ = [
     "inner_closed",
     "coupled_loop_poles",
     "coupled_mu",
+    # MIMO mu design of a multi-joint machine
+    "MimoDesign",
+    "mimo_rilc",
 ]

@@ -146,29 +146,49 @@ def coupled_mu(G, inner, controller, W1, W2, dt: float, omega=None) -> MussvResu
     ----------
     G : square plant, continuous (ZOH at ``dt``) or discrete
     inner, controller : discrete at ``dt``
-    W1, W2 : continuous SISO weights, the same for every joint (Tustin at ``dt``)
+    W1, W2 : continuous SISO weights, one for every joint or one per joint (Tustin at ``dt``)
     omega : array_like, optional
         Default: 400 points from 1e-2 rad/s to 0.999 x the Nyquist frequency.
     """
     T = inner_closed(G, inner, dt)
     C = as_statespace(controller, "controller")
     _check_dt(C, dt, "controller")
-    n = T.noutputs
     if omega is None:
-        omega = np.logspace(-2, np.log10(0.999 * np.pi / dt), 400)
+        omega = _default_check_grid(dt)
     omega = np.asarray(omega, float)
+    return mussv(_interconnection(T, C, W1, W2, dt, omega), _coupled_blocks(T.noutputs), omega)
+
+
+def _default_check_grid(dt: float) -> np.ndarray:
+    """400 points from 1e-2 rad/s to 0.999 x the Nyquist frequency pi/dt."""
+    return np.logspace(-2, np.log10(0.999 * np.pi / dt), 400)
+
+
+def _coupled_blocks(n: int) -> list:
+    """diag(Delta_1, ..., Delta_n) (complex scalars) and the full n x n performance block."""
+    return [[1, 1]] * n + [[n, n]]
+
+
+def _interconnection(T, C, W1, W2, dt, omega) -> np.ndarray:
+    """The frequency response (n_freq, 2n, 2n) of the interconnection of the module notes.
+
+    W1, W2: continuous SISO weights, one for every joint or a sequence with one per joint
+    (Tustin at ``dt``); T and C discrete at ``dt``.
+    """
+    n = T.noutputs
     Tf, Cf = freqresp(T, omega), freqresp(C, omega)
-    w1 = freqresp(tustin(W1, dt, name="W1"), omega)[:, 0, 0]
-    w2 = freqresp(tustin(W2, dt, name="W2"), omega)[:, 0, 0]
+    w1, w2 = (np.stack([freqresp(tustin(W, dt, name=name), omega)[:, 0, 0] for W in _per_joint(Ws, n, name)], axis=1)
+              for Ws, name in ((W1, "W1"), (W2, "W2")))
     eye = np.eye(n)[None]
     CT, TC = Cf @ Tf, Tf @ Cf
     inv_i, inv_o = np.linalg.inv(eye + CT), np.linalg.inv(eye + TC)
     M = np.empty((omega.size, 2 * n, 2 * n), complex)
-    M[:, :n, :n] = -w2[:, None, None] * (inv_i @ CT)
-    M[:, :n, n:] = w2[:, None, None] * (inv_i @ Cf)
-    M[:, n:, :n] = -w1[:, None, None] * (inv_o @ Tf)
-    M[:, n:, n:] = w1[:, None, None] * inv_o
-    return mussv(M, [[1, 1]] * n + [[n, n]], omega)
+    # diag(w) X scales the rows of X: z_Delta,i = W2_i u_i and z_perf,i = W1_i e_i
+    M[:, :n, :n] = -w2[:, :, None] * (inv_i @ CT)
+    M[:, :n, n:] = w2[:, :, None] * (inv_i @ Cf)
+    M[:, n:, :n] = -w1[:, :, None] * (inv_o @ Tf)
+    M[:, n:, n:] = w1[:, :, None] * inv_o
+    return M
 
 
 def _check_dt(sys, dt, name):
