@@ -203,7 +203,9 @@ def check_hinf_assumptions(P, nmeas: int, ncon: int) -> None:
     """
     P = as_statespace(P, "P")
     _check_problem(P, nmeas, ncon)
-    A, B1, B2, C1, C2, D11, D12, D21, D22 = _partition(P, nmeas, ncon)
+    # the PBH and zero tests are not invariant under state scaling: a realization scaled
+    # over 1e8 took a controllable mode for an uncontrollable one (TB01ID's scaling is exact)
+    A, B1, B2, C1, C2, D11, D12, D21, D22 = _partition(_balanced(P), nmeas, ncon)
     _check_stabilizable(A, B2)
     _check_stabilizable(A.T, C2.T, detect=True)
     _check_rank_d12(D12, P)
