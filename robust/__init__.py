@@ -13,8 +13,8 @@ from .bilinear import tustin, w_plane
 from .stability import check_stabilizing, closed_loop_poles
 from .sampled import DigitalLoop, sampled_loop, zoh
 from .export import (
-    DiscreteController, LearningLaw, c2d, discretize, export_controller, learning_law, read_checks, read_export,
-    read_learning, read_mat, sos_statespace,
+    DiscreteController, LearningLaw, MimoController, c2d, discretize, export_controller, learning_law,
+    mimo_controller, read_checks, read_export, read_learning, read_mat, sos_statespace,
 )
 from .coprime import CoprimeFactors, coprime_factors
 from .youla import generalized_plant, m1_interconnection, youla_controller, youla_parameter
@@ -62,8 +62,10 @@ __all__ = [
     "sampled_loop",
     # export for a real-time target
     "DiscreteController",
+    "MimoController",
     "LearningLaw",
     "discretize",
+    "mimo_controller",
     "c2d",
     "learning_law",
     "sos_statespace",

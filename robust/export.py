@@ -1,4 +1,4 @@
-"""Export of a SISO controller for a real-time target, with the learning law beside it.
+"""Export of a controller for a real-time target, with the learning law beside it.
 
 A continuous controller is discretized by the bilinear (Tustin) transform, optionally
 prewarped so that the discrete response equals the continuous one exactly at one frequency
@@ -23,6 +23,12 @@ exactly this Tustin W1. Files: a JSON artifact (kind "export"), a MATLAB ``.mat`
 code (:mod:`robust.ccode`) with one step function for the controller and one trial
 function for the learning law. Every form is checked against the state-space model and
 the result stores the checks.
+
+A MIMO controller (e.g. :func:`robust.mimo_rilc`'s, designed discrete) is exported as its
+state space (:class:`MimoController`): JSON and ``.mat`` hold A, B, C, D and dt, the C step
+function runs the state-space difference equation on m inputs and p outputs. Sections and a
+difference equation are SISO forms and are not made for it; the learning law stays SISO,
+applied to each joint's trial.
 """
 
 from __future__ import annotations
@@ -58,8 +64,10 @@ from .weights import check_weight
 
 __all__ = [
     "DiscreteController",
+    "MimoController",
     "LearningLaw",
     "discretize",
+    "mimo_controller",
     "c2d",
     "learning_law",
     "sos_statespace",
@@ -170,6 +178,49 @@ class DiscreteController:
 
 
 @dataclass(frozen=True)
+class MimoController:
+    """A discrete MIMO controller for a real-time target: its state space (module notes).
+
+    Attributes
+    ----------
+    system : StateSpace
+        K(z), inputs the joints' tracking errors, outputs their commands; sample time ``dt``.
+    dt : float
+    source : str
+        "discrete design" (exported as designed).
+    """
+
+    system: control.StateSpace
+    dt: float
+    source: str = "discrete design"
+
+    @property
+    def implementation(self) -> control.StateSpace:
+        """The state space the C code runs: ``system`` itself."""
+        return self.system
+
+    def simulate(self, error) -> np.ndarray:
+        """Outputs (N, p) for inputs (N, m) from zero state, by the recursion of the C code."""
+        e = np.asarray(error, dtype=float).reshape(-1, self.system.ninputs)
+        A, B, C, D = (np.asarray(M, float) for M in (self.system.A, self.system.B, self.system.C, self.system.D))
+        x, out = np.zeros(A.shape[0]), np.empty((e.shape[0], D.shape[0]))
+        for k, ek in enumerate(e):
+            out[k] = C @ x + D @ ek
+            x = A @ x + B @ ek
+        return out
+
+    def to_dict(self) -> dict:
+        """JSON-able form; :meth:`from_dict` restores it exactly."""
+        return {"structure": "mimo", "dt": self.dt, "system": encode_system(self.system), "source": self.source}
+
+    @classmethod
+    def from_dict(cls, record: dict) -> "MimoController":
+        """Inverse of :meth:`to_dict`; other keys of ``record`` (an export payload) are ignored."""
+        return cls(system=decode_system(record["system"], "export 'system'"), dt=float(record["dt"]),
+                   source=record["source"])
+
+
+@dataclass(frozen=True)
 class LearningLaw:
     """The learning filter W1 of V_{k+1} = W1 (V_k + U_k) discretized for the trial memory.
 
@@ -256,6 +307,27 @@ def discretize(controller, dt: float, *, prewarp: float | None = None) -> Discre
 c2d = discretize
 
 
+def mimo_controller(controller, dt: float) -> MimoController:
+    """A discrete MIMO controller (designed for the digital loop at ``dt``) in its export form.
+
+    Parameters
+    ----------
+    controller : StateSpace or TransferFunction
+        Discrete at ``dt``, more than one input or output (a SISO controller: :func:`discretize`).
+    dt : float
+    """
+    dt = _check_dt(dt)
+    K = as_statespace(controller, "controller")
+    if K.ninputs == 1 and K.noutputs == 1:
+        raise ModelError("'controller' is SISO; export it with robust.discretize (second-order sections)")
+    _check_finite(K)
+    if K.nstates and is_continuous(K):
+        raise ModelError("'controller': a MIMO controller is exported as designed, discrete; got a continuous one: "
+                         "design it for the digital loop (robust.mimo_rilc), or map it with robust.tustin first")
+    _check_sample_time(K, dt)
+    return MimoController(system=control.ss(K.A, K.B, K.C, K.D, dt), dt=dt)
+
+
 def learning_law(W1, dt: float) -> LearningLaw:
     """W1 by plain Tustin at ``dt``, in the forms the rig runs between trials (see the module notes)."""
     W1 = check_weight(W1, "W1")
@@ -292,7 +364,8 @@ def sos_statespace(sos, dt: float) -> control.StateSpace:
     return control.ss(A, B, C, D, dt)
 
 
-def export_controller(discrete: DiscreteController, prefix, formats=FORMATS, *, c_name: str = "ilc_controller",
+def export_controller(discrete: DiscreteController | MimoController, prefix, formats=FORMATS, *,
+                      c_name: str = "ilc_controller",
                       inputs=None, learning: LearningLaw | None = None, checks: dict | None = None,
                       forced: bool = False, record: dict | None = None) -> dict[str, Path]:
     """Write the discrete controller (and the learning law) in the requested formats.
@@ -302,7 +375,8 @@ def export_controller(discrete: DiscreteController, prefix, formats=FORMATS, *, 
 
     Parameters
     ----------
-    discrete : DiscreteController
+    discrete : DiscreteController or MimoController
+        A MIMO controller is written as its state space (module notes).
     prefix : path-like
         A path without suffix: ``out/link2`` gives ``out/link2.json``, ``out/link2.mat``,
         ``out/link2.h`` and ``out/link2.c``.
@@ -317,14 +391,19 @@ def export_controller(discrete: DiscreteController, prefix, formats=FORMATS, *, 
         ``<c_name>_learn`` in the C code).
     checks : dict of str to DigitalLoop, optional
         Sampled-data analyses of the controller (e.g. "nominal", "truth"), recorded in the JSON
-        (figures) and its ``.npz`` (curves).
+        (figures) and its ``.npz`` (curves); SISO loops only (a MIMO loop's figures, e.g. its
+        largest |z| and mu, go in ``record``).
     forced : bool
         True when the export was written although a check failed (``ilc export --force``).
     record : dict, optional
         Further JSON-able fields of the export payload (e.g. the plant and weights).
     """
     formats = check_formats(formats)
-    if discrete.sos_mismatch > _SOS_RTOL or (learning is not None and learning.sos_mismatch > _SOS_RTOL):
+    mimo = isinstance(discrete, MimoController)
+    if mimo and checks:
+        raise ConfigError("'checks': sampled-data checks (robust.sampled_loop) are SISO; record a MIMO loop's "
+                          "figures (largest |z|, mu) in 'record'")
+    if (not mimo and discrete.sos_mismatch > _SOS_RTOL) or (learning is not None and learning.sos_mismatch > _SOS_RTOL):
         raise DesignError(
             f"the second-order sections deviate from the state-space controller by "
             f"{discrete.sos_mismatch:.2e} (relative); the controller is too ill-conditioned to export "
@@ -333,13 +412,17 @@ def export_controller(discrete: DiscreteController, prefix, formats=FORMATS, *, 
     prefix = Path(prefix)
     sources = None
     if "c" in formats:
-        sources = ccode.c_sources(discrete.sos, discrete.dt, name=c_name, header=prefix.with_suffix(".h").name,
-                                  note=_note(discrete), learning=None if learning is None else learning.sos)
+        options = {"name": c_name, "header": prefix.with_suffix(".h").name, "note": _note(discrete),
+                   "learning": None if learning is None else learning.sos}
+        K = discrete.system
+        sources = ccode.mimo_sources(K.A, K.B, K.C, K.D, discrete.dt, **options) if mimo else \
+            ccode.c_sources(discrete.sos, discrete.dt, **options)
     payload, arrays = _payload(discrete, learning, checks or {}, forced, record or {})
     written: dict[str, Path] = {}
     if "json" in formats:
+        config = {"dt": discrete.dt} if mimo else {"dt": discrete.dt, "prewarp": discrete.prewarp}
         written["json"] = write_artifact(prefix.with_suffix(".json"), "export", payload, arrays=arrays,
-                                         inputs=inputs, config={"dt": discrete.dt, "prewarp": discrete.prewarp})
+                                         inputs=inputs, config=config)
     if "mat" in formats:
         written["mat"] = _write_mat(prefix.with_suffix(".mat"), discrete, learning)
     if sources is not None:
@@ -347,10 +430,12 @@ def export_controller(discrete: DiscreteController, prefix, formats=FORMATS, *, 
     return written
 
 
-def read_export(path) -> DiscreteController:
-    """The discrete controller of an export JSON artifact."""
+def read_export(path) -> DiscreteController | MimoController:
+    """The discrete controller of an export JSON artifact (a :class:`MimoController` for a MIMO one)."""
     artifact = read_artifact(path, "export")
     try:
+        if artifact.payload.get("structure") == "mimo":
+            return MimoController.from_dict(artifact.payload)
         return DiscreteController.from_dict(artifact.payload)
     except (KeyError, TypeError) as exc:
         raise ArtifactError(f"artifact '{path}': malformed export payload (missing {exc})") from exc
@@ -383,7 +468,8 @@ def read_checks(path) -> dict[str, DigitalLoop]:
 
 
 def read_mat(path) -> tuple[control.StateSpace | None, control.StateSpace, np.ndarray]:
-    """(continuous controller or None, discrete controller, sections) from an exported ``.mat`` file."""
+    """(continuous controller or None, discrete controller, sections) from an exported ``.mat`` file;
+    a MIMO export has no sections (an empty (0, 6) array)."""
     if not Path(path).is_file():
         raise ArtifactError(f"'{path}': file not found")
     data = scipy.io.loadmat(path)
@@ -391,7 +477,8 @@ def read_mat(path) -> tuple[control.StateSpace | None, control.StateSpace, np.nd
         dt = float(data["dt"].item())
         Cd = control.ss(data["Ad"], data["Bd"], data["Cd"], data["Dd"], dt)
         Cc = control.ss(data["Ac"], data["Bc"], data["Cc"], data["Dc"]) if "Ac" in data else None
-        return Cc, Cd, np.asarray(data["sos"], dtype=float)
+        sos = np.asarray(data["sos"], dtype=float) if "sos" in data or "structure" not in data else np.zeros((0, 6))
+        return Cc, Cd, sos
     except KeyError as exc:
         raise ArtifactError(f"'{path}': no variable {exc} in the .mat file; not a toolkit export") from exc
 
@@ -410,15 +497,23 @@ def _forms(C, Cd, dt, prewarp, source) -> DiscreteController:
 
 def _check_controller(controller, dt) -> control.StateSpace:
     C = as_statespace(check_siso(controller, "controller"), "controller")
+    _check_finite(C)
+    _check_sample_time(C, dt)
+    return C
+
+
+def _check_finite(C) -> None:
     if not np.all(np.isfinite(np.concatenate([C.A.ravel(), C.B.ravel(), C.C.ravel(), C.D.ravel()]))):
         raise ModelError("'controller': state-space matrices contain NaN or infinite entries")
+
+
+def _check_sample_time(C, dt) -> None:
     if C.nstates and not is_continuous(C) and not math.isclose(sample_time(C), dt, rel_tol=1e-12):
         raise ModelError(
             f"'controller' was designed discrete for dt={C.dt} s and is refused at dt={dt} s: resampling it would "
             f"export a controller nobody validated; export it at dt={C.dt}, or design for {dt} s "
             f"(ilc design --dt {dt})"
         )
-    return C
 
 
 def _check_dt(dt) -> float:
@@ -499,8 +594,15 @@ def _payload(discrete, learning, checks, forced, record):
     return payload, arrays
 
 
-def _write_mat(path: Path, d: DiscreteController, learning: LearningLaw | None) -> Path:
+def _write_mat(path: Path, d: DiscreteController | MimoController, learning: LearningLaw | None) -> Path:
     Cd = d.system
+    if isinstance(d, MimoController):
+        variables = {"Ad": Cd.A, "Bd": Cd.B, "Cd": Cd.C, "Dd": Cd.D, "dt": d.dt, "structure": "mimo"}
+        if learning is not None:
+            variables.update({"sos_w1": learning.sos, "num_w1": learning.numerator, "den_w1": learning.denominator})
+        with atomic_write(path, "wb") as handle:
+            scipy.io.savemat(handle, variables, oned_as="row")
+        return path
     variables = {
         "Ad": Cd.A, "Bd": Cd.B, "Cd": Cd.C, "Dd": Cd.D,
         "num_d": d.numerator, "den_d": d.denominator, "sos": d.sos,
@@ -518,7 +620,11 @@ def _write_mat(path: Path, d: DiscreteController, learning: LearningLaw | None) 
     return path
 
 
-def _note(d: DiscreteController) -> str:
+def _note(d: DiscreteController | MimoController) -> str:
+    if isinstance(d, MimoController):
+        K = d.system
+        return (f"designed for the digital loop at dt = {d.dt:.6g} s (exported as designed), {K.noutputs} x "
+                f"{K.ninputs}, {K.nstates} states, state-space difference equation")
     if d.source == "discrete design":
         return (f"designed for the digital loop at dt = {d.dt:.6g} s (exported as designed), "
                 f"{d.sos.shape[0]} second-order sections")

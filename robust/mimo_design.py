@@ -206,7 +206,7 @@ def mimo_rilc(
     nyquist = np.pi / dt
     omega = np.logspace(np.log10(_LOW), np.log10(_DESIGN_TOP * nyquist), _DESIGN_POINTS) if omega is None else omega
     omega_check = _default_check_grid(dt) if omega_check is None else np.asarray(omega_check, float)
-    P = generalized_plant(T, W1s, W2s, dt)
+    P = mimo_generalized_plant(T, W1s, W2s, dt)
     synthesis = musyn(P, n, n, _coupled_blocks(n), omega, omega_check=omega_check,
                       max_iterations=max_iterations, callback=callback, **musyn_options)
     full = synthesis.controller
@@ -226,7 +226,7 @@ def mimo_rilc(
     )
 
 
-def generalized_plant(T, W1, W2, dt: float) -> control.StateSpace:
+def mimo_generalized_plant(T, W1, W2, dt: float) -> control.StateSpace:
     """P of the module notes (step 2): inputs [w_Delta; r; u], outputs [z_Delta; z_perf; e].
 
     W1, W2: sequences of n continuous SISO weights (Tustin at ``dt``).

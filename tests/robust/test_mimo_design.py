@@ -13,7 +13,7 @@ from ilcbase.lti import freqresp
 from robust import MimoDesign, coupled_loop_poles, coupled_mu, inner_closed, mimo_rilc
 from robust.decentralized import _interconnection
 from robust.lft import lft_lower
-from robust.mimo_design import generalized_plant
+from robust.mimo_design import mimo_generalized_plant
 from robust.mussv import mussv
 
 DT = 0.01   # a slower loop than the arm's 4 ms, on a plant of our own making
@@ -39,7 +39,7 @@ def test_generalized_plant_closes_to_the_coupled_interconnection():
     T = _coupled_plant()
     K = control.ss(control.c2d(control.tf([2.0, 4.0], [1.0, 0.5]), DT, "tustin")) * np.eye(2)
     K = control.ss(K.A, K.B, K.C, K.D + np.array([[0.0, 0.3], [-0.2, 0.0]]), DT)
-    N = lft_lower(generalized_plant(T, (W1, W1), (W2, W2), DT), K)
+    N = lft_lower(mimo_generalized_plant(T, (W1, W1), (W2, W2), DT), K)
     # two routes to the same rational matrix (state-space LFT and frequency-wise formula):
     # agreement to rounding of the matrix inverses, scale ~1
     np.testing.assert_allclose(freqresp(N, CHECK), _interconnection(T, K, W1, W2, DT, CHECK), rtol=1e-9, atol=1e-12)
