@@ -13,6 +13,14 @@ test of a discrete system equals that of its w-plane image: the discrete design
 (:func:`robust.design_rilc` with ``dt``) and :func:`robust.musyn` of a discrete plant run
 their continuous machinery on the w-plane images and map the controller back by Tustin.
 
+Tustin factors cI - A in TB01ID-scaled state coordinates (a diagonal similarity by powers of 2,
+exact) and returns the result in the given ones: SB10AD's controllers come with state
+scalings over many decades (6e-5 .. 1e2, ||A|| 1e10 against poles below 3e3 for a D-scaled
+2x2 plant), where cond(cI - A) of the raw realization reached 1e13 and the singularity test
+took c for a pole ("K has a pole at s = 500", the w-plane image of z = infinity) that was not
+there. (The w-plane map keeps the given coordinates: the D-K iteration's path depends on the
+realization of the plant it starts from, and the digital designs' figures stay as they were.)
+
 State-space formulas (for ``sqrt(2c)`` splitting of B and C, which keeps the map symmetric)::
 
     Tustin:   Ad = (cI - A)^-1 (cI + A),  Bd = sqrt(2c) (cI - A)^-1 B,
@@ -28,6 +36,7 @@ import math
 import control
 import numpy as np
 import scipy.linalg
+import slycot
 
 from ilcbase.errors import ConfigError, ModelError
 from ilcbase.lti import as_statespace, is_continuous, sample_time
@@ -54,7 +63,7 @@ def tustin(sys, dt: float, *, prewarp: float | None = None, name: str = "sys") -
         raise ModelError(f"'{name}': expected a continuous-time system to discretize, got dt={sys.dt}")
     dt = _check_dt(dt)
     c = tustin_constant(dt, prewarp)
-    A, B, C, D = _matrices(sys)
+    A, B, C, D, s = _scaled_matrices(sys)
     n = A.shape[0]
     if n == 0:
         return control.ss([], [], [], D, dt)
@@ -64,7 +73,8 @@ def tustin(sys, dt: float, *, prewarp: float | None = None, name: str = "sys") -
     Bd = root * scipy.linalg.lu_solve(lu, B)
     Cd = root * scipy.linalg.lu_solve(lu, C.T, trans=1).T
     Dd = D + C @ scipy.linalg.lu_solve(lu, B)
-    return control.ss(Ad, Bd, Cd, Dd, dt)
+    # back to the given coordinates: powers of 2, exact
+    return control.ss(s[:, None] * Ad / s[None, :], s[:, None] * Bd, Cd / s[None, :], Dd, dt)
 
 
 def w_plane(sys, *, name: str = "sys") -> control.StateSpace:
@@ -111,6 +121,15 @@ def _check_dt(dt) -> float:
 
 def _matrices(sys):
     return tuple(np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
+
+
+def _scaled_matrices(sys):
+    """(A, B, C, D) in TB01ID-scaled coordinates and the scaling s (x = diag(s) x_scaled)."""
+    A, B, C, D = _matrices(sys)
+    if A.size == 0:
+        return A, B, C, D, np.ones(0)
+    _, A, B, C, s = slycot.tb01id(A.shape[0], B.shape[1], C.shape[0], 0.0, A.copy(), B.copy(), C.copy(), job="A")
+    return A, B, C, D, s
 
 
 def _factor(M, message):

@@ -479,11 +479,7 @@ class _Search:
                 return None, exc.info
             raise DesignError(f"SLICOT failed at gamma={gamma:.6g} (info {exc.info}): {exc}") from exc
         ak, bk, ck, dk = out[1:5] if routine is slycot.sb10ad else out[:4]
-        # SB10AD's controller coordinates can be scaled over many decades (state scalings
-        # 6e-5 .. 1e2, ||A_K|| 1e10 against poles below 3e3 on a D-scaled 2x2 plant), so
-        # (c I - A_K) of the w-plane map looks singular although c is no pole; the powers-of-2
-        # state scaling of TB01ID is exact and keeps the transfer function
-        K = _balanced(control.ss(ak, bk, ck, dk))
+        K = control.ss(ak, bk, ck, dk)
         N = lft_lower(P, K)
         margin = -float(np.max(np.linalg.eigvals(N.A).real)) if N.nstates else np.inf
         if not margin > 0.0:

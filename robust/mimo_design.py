@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
+import slycot
 
 from ilcbase.artifacts import decode_system, encode_system
 from ilcbase.errors import ConfigError, DesignError, ModelError
@@ -68,7 +69,7 @@ class MimoDesign:
         The n x n controller to use (input e = r - y, output the joints' commands to the inner
         loops), discrete at ``dt``: the reduced one when an order qualified, else ``full``.
     full : StateSpace
-        The D-K iteration's controller.
+        The D-K iteration's controller (in TB01ID-scaled coordinates).
     plant : StateSpace
         T, the coupled plant with its inner loops closed (discrete), as designed for.
     W1, W2 : tuple of LTI
@@ -209,7 +210,7 @@ def mimo_rilc(
     P = mimo_generalized_plant(T, W1s, W2s, dt)
     synthesis = musyn(P, n, n, _coupled_blocks(n), omega, omega_check=omega_check,
                       max_iterations=max_iterations, callback=callback, **musyn_options)
-    full = synthesis.controller
+    full = _scaled(synthesis.controller)
     evaluate = _Evaluator(T, W1s, W2s, dt, synthesis.omega_check)
     mu_full = evaluate(full)
     if mu_full is None:
@@ -257,6 +258,16 @@ class _Evaluator:
         if not self.radius(K) < 1.0:
             return None
         return mussv(_interconnection(self.T, K, self.W1, self.W2, self.dt, self.omega), self.blocks, self.omega)
+
+
+def _scaled(K) -> control.StateSpace:
+    """K in TB01ID-scaled coordinates (powers of 2, exact): SB10AD's own coordinates can be
+    scaled over many decades (robust.bilinear's notes), which the reductions and the export inherit."""
+    if not K.nstates:
+        return K
+    _, A, B, C, _ = slycot.tb01id(K.nstates, K.ninputs, K.noutputs, 0.0, np.array(K.A, float), np.array(K.B, float),
+                                  np.array(K.C, float), job="A")
+    return control.ss(A, B, C, K.D, K.dt)
 
 
 def _reduce(full, evaluate, full_peak, max_order, rtol):

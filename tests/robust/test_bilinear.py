@@ -52,3 +52,16 @@ def test_static_gains_and_bad_inputs():
         w_plane(control.tf([1.0], [1.0, 1.0]))
     with pytest.raises(ConfigError, match="'dt': expected a positive sample time"):
         tustin(control.tf([1.0], [1.0, 1.0]), -1.0)
+
+
+def test_a_badly_scaled_realization_has_no_false_pole_at_2_over_T(random_stable):
+    # SB10AD's controllers come scaled over many decades; the raw cond(cI - A) then passes
+    # 1e13 and the map took c = 2/T for a pole (issue 14: "K has a pole at s = 500")
+    G = random_stable(np.random.default_rng(14), 4, 2, 2)
+    S = np.diag([1e-6, 1e-2, 1e2, 1e6])
+    Gb = control.ss(np.linalg.solve(S, G.A @ S), np.linalg.solve(S, G.B), G.C @ S, G.D)
+    assert np.linalg.cond(2.0 / DT * np.eye(4) - Gb.A) > 1.0 / (1e3 * np.finfo(float).eps)
+    w = np.logspace(-1, np.log10(0.999 * np.pi / DT), 60)
+    np.testing.assert_allclose(freqresp(tustin(Gb, DT), w), freqresp(tustin(G, DT), w), rtol=1e-9)
+    # returned in the given coordinates: the same similarity relates the two discrete realizations
+    np.testing.assert_allclose(tustin(Gb, DT).A, np.linalg.solve(S, tustin(G, DT).A @ S), rtol=1e-9, atol=1e-12)

@@ -6,7 +6,6 @@ import cvxpy as cp
 import numpy as np
 import pytest
 import scipy.linalg
-import slycot
 
 from ilcbase.errors import AssumptionError, ConfigError, DesignError, ModelError
 from ilcbase.lti import freqresp
@@ -241,15 +240,11 @@ def test_result_unpacks_like_python_control(thesis_mq):
     assert K is res.controller and CL is res.closed_loop and gam == res.gamma and rcond == res.rcond
 
 
-def test_a_badly_scaled_realization_gives_the_same_gamma_and_a_scaled_controller():
+
+def test_a_badly_scaled_realization_passes_the_assumptions_and_reaches_the_same_gamma():
     P = scherer_example()
     S = np.diag([1e-4, 1.0, 1e4])   # a state similarity: the same plant
     Pb = control.ss(np.linalg.solve(S, P.A @ S), np.linalg.solve(S, P.B), P.C @ S, P.D)
-    ref, res = hinf_synthesis(P, 1, 1, rtol=1e-6), hinf_synthesis(Pb, 1, 1, rtol=1e-6)
+    check_hinf_assumptions(Pb, 1, 1)   # the PBH test on the raw realization took a mode for uncontrollable
     # both bisections bracket the same optimum to rtol 1e-6
-    assert res.gamma == pytest.approx(ref.gamma, rel=2e-6)
-    K = res.controller
-    # returned in TB01ID-scaled coordinates: scaling them again changes nothing (SB10AD's own
-    # coordinates made (cI - A_K) of the w-plane map look singular, issue 14)
-    scale, *_ = slycot.tb01id(K.nstates, K.ninputs, K.noutputs, 0.0, K.A.copy(), K.B.copy(), K.C.copy(), job="A")
-    np.testing.assert_array_equal(scale, np.ones(K.nstates))
+    assert hinf_synthesis(Pb, 1, 1, rtol=1e-6).gamma == pytest.approx(hinf_synthesis(P, 1, 1, rtol=1e-6).gamma, rel=2e-6)
