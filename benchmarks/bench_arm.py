@@ -1,6 +1,7 @@
 """The 2-DOF arm end to end (issue 14): identification from the bundled encoder records, the
-decentralized design and its check on the coupled plant, robust ILC on the nonlinear arm beside
-the adaptive ILC, random arms, and one trial's time against scipy's solve_ivp.
+decentralized and the MIMO mu design and their check on the coupled plant, robust ILC on the
+nonlinear arm with each beside the adaptive ILC (with the command's chatter from the encoder's
+quantization), random arms, and one trial's time against scipy's solve_ivp.
 
 Run by hand: ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_arm.py [--arms 200]``. Every figure
 printed is measured in this run; the speed ratio compares the compiled trial with the same
@@ -22,12 +23,15 @@ from ilc import ActuatedArm, adaptive_ilc, arm_loop, arm_study, linearize, robus
 from ilc.arm_rig import ARM_PD
 from ilc.trajectory import circle, joint_reference
 from ilcbase.lti import freqresp
-from robust import coupled_loop_poles, coupled_mu, decentralized_rilc, inner_closed
+from robust import coupled_loop_poles, coupled_mu, decentralized_rilc, inner_closed, mimo_rilc
 from sysid import controller_system, oe_mimo, read_mimo_record
 
 DT = 0.004
 W1 = control.tf([1.0], [0.09, 1.0])                 # thesis sec. 5.5
 W2 = control.tf([0.01, 0.5], [0.005, 1.0])          # thesis (5.10)
+# W2 rising a decade from 200 rad/s (x10 at Nyquist): a larger set, which forbids the joint
+# designs' high gain near Nyquist (|C| 137 / 2697 there) that turns the encoder's steps into chatter
+W2_ROLLOFF = W2 * control.tf([1 / 200.0, 1.0], [1 / 2000.0, 1.0])
 
 
 def identification():
@@ -47,38 +51,71 @@ def identification():
     return model, y0
 
 
-def design(model, y0):
+def design(model, y0, w2=W2, label="decentralized design"):
     P = controller_system(ARM_PD, DT)
     # each joint's own PD (a sub-block of the 2x2 realization P is not minimal)
     plants = [inner_closed(model.element(i, i), controller_system([ARM_PD[i]], DT), DT) for i in range(2)]
     start = time.perf_counter()
-    decentral = decentralized_rilc(plants, W1, W2, dt=DT)
+    decentral = decentralized_rilc(plants, W1, w2, dt=DT)
     elapsed = time.perf_counter() - start
     L = linearize(q=y0)
     poles = coupled_loop_poles(L, P, decentral.controller, DT)
-    mu = coupled_mu(L, P, decentral.controller, W1, W2, DT)
-    print(f"decentralized design (two design_rilc at {DT} s on the identified diagonal with its PD loop closed, "
+    mu = coupled_mu(L, P, decentral.controller, W1, W2, DT)   # for the thesis set (5.10), comparable
+    nyquist = [abs(freqresp(d.controller, [0.999 * math.pi / DT])[0, 0, 0]) for d in decentral.designs]
+    print(f"{label} (two design_rilc at {DT} s on the identified diagonal with its PD loop closed, "
           f"{elapsed:.1f} s): orders {[d.controller.nstates for d in decentral.designs]}, peaks (5.1) "
           f"{', '.join(f'{p:.4f}' for p in decentral.peaks)}; coupled loop on the linearization at 4 ms: "
           f"{poles.size} poles, largest |z| = {np.abs(poles).max():.6f}; mu for the coupled plant "
-          f"(diag(Delta1, Delta2) + full 2x2 performance) = {mu.peak:.4f} at {mu.peak_frequency:.1f} rad/s")
+          f"(diag(Delta1, Delta2) + full 2x2 performance, W2 of (5.10)) = {mu.peak:.4f} at {mu.peak_frequency:.1f} "
+          f"rad/s; |C_i| at Nyquist {nyquist[0]:.3g} / {nyquist[1]:.3g}")
     return decentral
 
 
-def learning(decentral):
-    controller = [d.controller for d in decentral.designs]
-    for label, options in (("ideal sensors", {}), ("encoder 0.01 deg, DAC +-10 V",
-                                                   {"quantization": 0.01, "voltage_limit": 10.0})):
-        start = time.perf_counter()
-        result = robust_ilc_arm(controller, W1, 30, **options)
-        elapsed = time.perf_counter() - start
-        print(f"robust ILC, {label} ({elapsed:.2f} s for 30 trials): {result.summary()}; tool sup "
-              f"{1e3 * result.cartesian_sup[0]:.3g} -> {1e3 * result.cartesian_sup[-1]:.3g} mm")
+def mimo_design(model, y0):
+    """One 2x2 controller by mu-synthesis for the identified coupled plant with its PD loops closed."""
+    P = controller_system(ARM_PD, DT)
+    start = time.perf_counter()
+    mimo = mimo_rilc(inner_closed(model.model, P, DT), W1, W2, dt=DT)
+    elapsed = time.perf_counter() - start
+    L = linearize(q=y0)
+    poles = coupled_loop_poles(L, P, mimo.controller, DT)
+    mu = coupled_mu(L, P, mimo.controller, W1, W2, DT)
+    print(f"MIMO design (mimo_rilc at {DT} s on the identified 2x2 plant with its PD loops closed, {elapsed:.1f} s): "
+          f"full order {mimo.full.nstates}, mu {mimo.mu_peak_full:.4f}; reduced to order {mimo.order}, mu "
+          f"{mimo.mu_peak:.4f} ({mimo.synthesis.stop_reason} after {len(mimo.synthesis.history)} D-K iterations); "
+          f"coupled loop on the linearization at 4 ms: largest |z| = {np.abs(poles).max():.6f}; mu for the "
+          f"linearization = {mu.peak:.4f} at {mu.peak_frequency:.1f} rad/s")
+    return mimo
+
+
+def learning(decentral, mimo, rolloff):
+    designs = (("decentralized", [d.controller for d in decentral.designs]), ("MIMO", mimo.controller),
+               ("decentralized, W2 with roll-off", [d.controller for d in rolloff.designs]))
+    for name, controller in designs:
+        runs = {}
+        for label, options in (("ideal sensors", {}), ("encoder 0.01 deg, DAC +-10 V",
+                                                       {"quantization": 0.01, "voltage_limit": 10.0})):
+            start = time.perf_counter()
+            runs[label] = result = robust_ilc_arm(controller, W1, 30, **options)
+            elapsed = time.perf_counter() - start
+            print(f"robust ILC, {name}, {label} ({elapsed:.2f} s for 30 trials): {result.summary()}; tool sup "
+                  f"{1e3 * result.cartesian_sup[0]:.3g} -> {1e3 * result.cartesian_sup[-1]:.3g} mm")
+        print(f"  {name}: command chatter at trial 30, {_chatter(*runs.values())}")
     adaptive = adaptive_ilc(30)
     ratio = adaptive.rms[-1] / adaptive.rms[0]
     print(f"adaptive ILC (ch. 6) on the same arm and circle: trial 30 / trial 1 RMS {100 * ratio[0]:.1f} % / "
           f"{100 * ratio[1]:.1f} %")
-    return controller
+    return designs[0][1]
+
+
+def _chatter(ideal, quantized) -> str:
+    """What the encoder's steps do to the command: RMS of the command's change from the run with
+    ideal sensors, RMS of its sample-to-sample step, and the share of saturated samples (trial 30)."""
+    change = np.sqrt(np.mean((quantized.volts[-1] - ideal.volts[-1]) ** 2, axis=0))
+    step = np.sqrt(np.mean(np.diff(quantized.volts[-1], axis=0) ** 2, axis=0))
+    rails = np.mean(np.abs(quantized.volts[-1]) >= 10.0 * (1 - 1e-9), axis=0)
+    return (f"RMS(u - u_ideal) {change[0]:.3g} / {change[1]:.3g} V, RMS(u[k] - u[k-1]) {step[0]:.3g} / "
+            f"{step[1]:.3g} V, at the rails {100 * rails[0]:.1f} % / {100 * rails[1]:.1f} % of samples")
 
 
 def study(controller, arms):
@@ -129,7 +166,9 @@ def main() -> None:
     start = time.perf_counter()
     model, y0 = identification()
     decentral = design(model, y0)
-    controller = learning(decentral)
+    mimo = mimo_design(model, y0)
+    rolloff = design(model, y0, W2_ROLLOFF, "decentralized design, W2 x (s/200 + 1)/(s/2000 + 1)")
+    controller = learning(decentral, mimo, rolloff)
     study(controller, args.arms)
     print(f"the arm path (identify, design, learn, study): {time.perf_counter() - start:.1f} s")
     if not args.skip_ivp:

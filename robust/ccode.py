@@ -234,7 +234,8 @@ def mimo_sources(A, B, C, D, dt: float, *, name: str = "ilc_controller", header:
     check_identifier(name)
     A, B, C, D = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, C, D))
     n, (p, m) = A.shape[0], D.shape
-    if A.shape != (n, n) or B.shape != (n, m) or C.shape != (p, n) or not all(np.all(np.isfinite(M)) for M in (A, B, C, D)):
+    finite = all(np.all(np.isfinite(M)) for M in (A, B, C, D))
+    if A.shape != (n, n) or B.shape != (n, m) or C.shape != (p, n) or not finite:
         raise ConfigError(f"'system': expected finite state-space matrices of shapes ({n}, {n}), ({n}, {m}), "
                           f"({p}, {n}), ({p}, {m}), got {A.shape}, {B.shape}, {C.shape}, {D.shape}")
     nx = max(n, 1)   # C has no empty arrays: a static gain keeps one unused zero state

@@ -132,8 +132,10 @@ class MimoDesign:
 
     @classmethod
     def from_dict(cls, record: dict) -> "MimoDesign":
-        systems = {name: decode_system(record[name], f"MIMO design '{name}'") for name in ("controller", "full", "plant")}
-        weights = {name: tuple(decode_system(w, f"MIMO design '{name}'") for w in record[name]) for name in ("W1", "W2")}
+        systems = {name: decode_system(record[name], f"MIMO design '{name}'")
+                   for name in ("controller", "full", "plant")}
+        weights = {name: tuple(decode_system(w, f"MIMO design '{name}'") for w in record[name])
+                   for name in ("W1", "W2")}
         return cls(
             **systems, **weights, dt=float(record["dt"]), synthesis=MusynResult.from_dict(record["synthesis"]),
             mu=MussvResult.from_dict(record["mu"]), mu_full=MussvResult.from_dict(record["mu_full"]),
