@@ -118,12 +118,12 @@ def _chatter(ideal, quantized) -> str:
             f"{step[1]:.3g} V, at the rails {100 * rails[0]:.1f} % / {100 * rails[1]:.1f} % of samples")
 
 
-def study(controller, arms):
+def study(controller, arms, label="decentralized"):
     start = time.perf_counter()
     result = arm_study(controller, W1, arms, seed=14, iterations=30)
     elapsed = time.perf_counter() - start
     print(f"{arms} random arms (masses/inertias +-20 %, motor constants +-10 %, joint friction 0-0.05 N m s/rad), "
-          f"same controller, 30 trials each ({elapsed:.1f} s): {100 * result.fraction:.1f} % reach <= 5 % of trial 1 "
+          f"{label}, same controller, 30 trials each ({elapsed:.1f} s): {100 * result.fraction:.1f} % reach <= 5 % of trial 1 "
           f"on both joints; worst ratio {100 * result.ratios.max(axis=0)[0]:.2f} % / "
           f"{100 * result.ratios.max(axis=0)[1]:.2f} %, median {100 * np.median(result.ratios[:, 0]):.2f} % / "
           f"{100 * np.median(result.ratios[:, 1]):.2f} %")
@@ -170,6 +170,7 @@ def main() -> None:
     rolloff = design(model, y0, W2_ROLLOFF, "decentralized design, W2 x (s/200 + 1)/(s/2000 + 1)")
     controller = learning(decentral, mimo, rolloff)
     study(controller, args.arms)
+    study(mimo.controller, args.arms, "MIMO")
     print(f"the arm path (identify, design, learn, study): {time.perf_counter() - start:.1f} s")
     if not args.skip_ivp:
         speed(controller)
