@@ -13,13 +13,15 @@ test of a discrete system equals that of its w-plane image: the discrete design
 (:func:`robust.design_rilc` with ``dt``) and :func:`robust.musyn` of a discrete plant run
 their continuous machinery on the w-plane images and map the controller back by Tustin.
 
-Tustin factors cI - A in TB01ID-scaled state coordinates (a diagonal similarity by powers of 2,
-exact) and returns the result in the given ones: SB10AD's controllers come with state
+When cI - A looks singular, Tustin factors it again in TB01ID-scaled state coordinates (a
+diagonal similarity by powers of 2, exact) and returns the result in the given ones; only a
+matrix singular there too means a pole at s = c. SB10AD's controllers come with state
 scalings over many decades (6e-5 .. 1e2, ||A|| 1e10 against poles below 3e3 for a D-scaled
-2x2 plant), where cond(cI - A) of the raw realization reached 1e13 and the singularity test
-took c for a pole ("K has a pole at s = 500", the w-plane image of z = infinity) that was not
-there. (The w-plane map keeps the given coordinates: the D-K iteration's path depends on the
-realization of the plant it starts from, and the digital designs' figures stay as they were.)
+2x2 plant), where cond(cI - A) of the raw realization reached 1e13 and the test took c for a
+pole ("K has a pole at s = 500", the image of z = infinity) that was not there. Scaling only
+then keeps every map that worked before bit for bit: a D-K iteration amplifies a last-bit
+change of a weight's realization (a digital design's mu moved 5e-5 relative when it was
+always scaled), and the figures of the designs made so far would move with it.
 
 State-space formulas (for ``sqrt(2c)`` splitting of B and C, which keeps the map symmetric)::
 
@@ -63,10 +65,12 @@ def tustin(sys, dt: float, *, prewarp: float | None = None, name: str = "sys") -
         raise ModelError(f"'{name}': expected a continuous-time system to discretize, got dt={sys.dt}")
     dt = _check_dt(dt)
     c = tustin_constant(dt, prewarp)
-    A, B, C, D, s = _scaled_matrices(sys)
-    n = A.shape[0]
+    A, B, C, D = _matrices(sys)
+    n, s = A.shape[0], np.ones(A.shape[0])
     if n == 0:
         return control.ss([], [], [], D, dt)
+    if _singular(c * np.eye(n) - A):
+        A, B, C, D, s = _scaled_matrices(sys)
     lu = _factor(c * np.eye(n) - A, f"'{name}' has a pole at s = {c:.6g} (the image of z = infinity)")
     root = math.sqrt(2.0 * c)
     Ad = scipy.linalg.lu_solve(lu, c * np.eye(n) + A)
@@ -132,8 +136,12 @@ def _scaled_matrices(sys):
     return A, B, C, D, s
 
 
+def _singular(M) -> bool:
+    return 1.0 / max(np.linalg.cond(M), 1.0) < _RCOND_MIN
+
+
 def _factor(M, message):
     """LU factors of M, or ModelError(message) when M is singular to working precision."""
-    if 1.0 / max(np.linalg.cond(M), 1.0) < _RCOND_MIN:
+    if _singular(M):
         raise ModelError(message)
     return scipy.linalg.lu_factor(M)
