@@ -238,3 +238,13 @@ def test_result_unpacks_like_python_control(thesis_mq):
     res = hinfsyn(thesis_mq, 1, 1)
     K, CL, gam, rcond = res
     assert K is res.controller and CL is res.closed_loop and gam == res.gamma and rcond == res.rcond
+
+
+
+def test_a_badly_scaled_realization_passes_the_assumptions_and_reaches_the_same_gamma():
+    P = scherer_example()
+    S = np.diag([1e-4, 1.0, 1e4])   # a state similarity: the same plant
+    Pb = control.ss(np.linalg.solve(S, P.A @ S), np.linalg.solve(S, P.B), P.C @ S, P.D)
+    check_hinf_assumptions(Pb, 1, 1)   # the PBH test on the raw realization took a mode for uncontrollable
+    # both bisections bracket the same optimum to rtol 1e-6
+    assert hinf_synthesis(Pb, 1, 1, rtol=1e-6).gamma == pytest.approx(hinf_synthesis(P, 1, 1, rtol=1e-6).gamma, rel=2e-6)
