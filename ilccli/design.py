@@ -46,6 +46,7 @@ from ilcbase.lti import freqresp
 from ilcbase.progress import status
 from robust import design_rilc, ucover, uncertainty_weight
 
+from . import mimo
 from .options import frequency_grid, low_pass, renamed, system_file, weight
 
 from .main import EXIT_RP_NOT_ACHIEVED
@@ -105,6 +106,10 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    multi = mimo.mimo_payload(args.plant, ("plant",))
+    if multi is not None:   # a multi-channel identification: one digital design per joint
+        dt = mimo.design_dt(args, multi)
+        return mimo.design(args, multi, dt, _design_grid(args.omega, dt), _check_grid(args.omega_check, dt))
     inputs = {"plant": args.plant}
     Gn = system_file(args.plant, "NOMINAL.json", kinds=_PLANT_KINDS)
     W1 = weight(args.w1, "--w1", inputs)

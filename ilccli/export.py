@@ -39,6 +39,7 @@ from robust import discretize, export_controller, learning_law, sampled_loop, tu
 from robust.ccode import check_identifier
 from robust.export import check_formats
 
+from . import mimo
 from .options import system_file, weight
 
 __all__ = ["register", "run", "EXIT_UNSTABLE"]
@@ -76,6 +77,9 @@ def register(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     _check_options(args)
+    multi = mimo.mimo_payload(args.controller, ("controller",))
+    if multi is not None:   # a decentralized design: the coupled loop checked, one export per joint
+        return mimo.export(args, multi, lambda text: print(f"ilc export: error: {text}", file=sys.stderr))
     inputs = {"controller": args.controller}
     systems = _systems(args, inputs)
     dt = _sample_time(args, systems["C"])

@@ -27,6 +27,9 @@ from sysid.controller import DISCRETIZATIONS, controller_from_dict
 from sysid.identify import ROUTES
 from sysid.selection import SELECTION_RULES
 
+from . import mimo
+from .mimo import is_mimo_record
+
 __all__ = ["register", "run", "BUNDLED"]
 
 BUNDLED = ("link1", "link2", "link1-realistic", "link2-realistic")
@@ -68,12 +71,23 @@ def register(subparsers) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the bootstrap (default 0)")
     parser.add_argument("--dc-accuracy", type=float, default=0.03,
                         help="relative DC accuracy the experiment advice aims at (default 0.03)")
+    parser.add_argument("--integrators", choices=("diagonal", "none"), help="multi-channel records (t,r1,r2,..): "
+                        "the known integrators of the direct route, 'diagonal' when each channel integrates its own "
+                        "command (a joint's drive, default none)")
     parser.add_argument("-o", "--output", type=Path, help="plant artifact (default out/plant-<name>.json)")
     parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
     orders = order_range(args.orders)
+    if args.estimation and is_mimo_record(args.estimation):   # t,r1,r2,...: the multi-channel identification
+        return mimo.identify(args)
+    if args.validate and is_mimo_record(args.validate):
+        raise ConfigError(f"validation record '{args.validate}' is multi-channel (r1, r2, ...), the estimation record "
+                          f"'{args.estimation}' single-channel; expected records of the same columns")
+    if args.integrators is not None:
+        raise ConfigError(f"'--integrators' applies to multi-channel records (t,r1,r2,...); '{args.estimation}' has "
+                          "one channel: leave it out")
     fits = _fits(args.fits)
     friction = _friction(args.friction)
     est_path, val_path, label = _record_paths(args)

@@ -38,6 +38,7 @@ from ilcbase.progress import status
 from ilc import HOLDS, check_memory, monte_carlo, read_reference, robust_ilc, sine_reference, split_arrays
 from robust import DiscreteController, LearningLaw, learning_law, perturbed_plant
 
+from . import mimo
 from .options import count, low_pass, renamed, system_file, weight
 
 __all__ = ["register", "run"]
@@ -92,11 +93,19 @@ def register(subparsers) -> None:
                         "the set a design at the export's sample time covers (default: sampled for an export of a "
                         "digital design, else continuous)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the Monte Carlo draws (default 0)")
+    parser.add_argument("--arms", type=count("--arms"), metavar="N", help="an arm export: the same trials on N "
+                        "random arms (masses and inertias +-20 %%, motor constants +-10 %%, friction), seeded by --seed")
     parser.add_argument("-o", "--output", type=Path, default=Path("out/trials.json"), help="artifact to write (default out/trials.json)")
     parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    multi = mimo.mimo_payload(args.controller, ("export",))
+    if multi is not None:   # an arm export: robust ILC on the nonlinear arm
+        return mimo.simulate(args, multi)
+    if args.arms is not None:
+        raise ConfigError(f"'--arms' runs random arms with an arm export (`ilc export` of a multi-channel design); "
+                          f"'{args.controller}' is a single-channel controller: leave --arms out")
     systems, inputs = _systems(args)
     dt, yd, reference = _trial(args, systems, inputs)
     uncertainty = _uncertainty(args, systems)
