@@ -230,6 +230,11 @@ def _resolve_paths(config: dict[str, Any], base: Path) -> None:
             link["controller"] = resolve_path(link["controller"], base)
         _resolve_stage_paths(link, base)
     _resolve_stage_paths(config, base)
+    arm = config["arm"]
+    for key in ("estimation", "validation"):
+        arm[key] = resolve_path(arm[key], base)
+    for key in ("w1", "w2"):
+        arm[key] = _spec(arm[key], base)
 
 
 def _resolve_stage_paths(tables: dict[str, Any], base: Path) -> None:

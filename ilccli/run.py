@@ -86,6 +86,8 @@ def build_stages(config: dict[str, Any], log) -> list[Stage]:
         stages.append(_thesis_reference())
     if config["adaptive"]["enabled"]:
         stages.append(_adaptive_stage(config, log))
+    if config["arm"]["enabled"]:
+        stages += arm_stages(config["arm"], log)
     return stages
 
 
@@ -313,6 +315,74 @@ def _adaptive_stage(config, log) -> Stage:
         lambda c: [["adaptive", "--iterations", ad["iterations"], "--seed", ad["seed"], *options[v],
                     "-o", c.directory / f"adaptive-{v}.json"] for v in ad["variants"]],
         {v: f"adaptive-{v}.json" for v in ad["variants"]})
+
+
+# ---- the arm (issue 14): arm/identify, linearize, design, export, simulate, study -------------
+
+# The arm's two joints: the export writes one controller per joint beside the case's export.json.
+ARM_JOINTS = 2
+
+
+def arm_stages(arm: dict[str, Any], log) -> list[Stage]:
+    """The arm's stages from an [arm] table: the same subcommands on multi-channel artifacts."""
+    records = {"estimation": arm["estimation"], "validation": arm["validation"]}
+    inputs = {**records, **{f"{k}-sidecar": str(sidecar_path(p)) for k, p in records.items()
+                            if sidecar_path(p).is_file()}}
+    identify = _command(
+        "arm/identify", log, {k: arm[k] for k in ("orders", "route", "integrators")}, [],
+        lambda c: [["identify", records["estimation"], "--validate", records["validation"], "--orders", arm["orders"],
+                    "--route", arm["route"], "--integrators", arm["integrators"], "-o", c.directory / "plant.json"]],
+        {"plant": "plant.json"}, inputs=inputs)
+    design_keys = ("w1", "w2", "dt", "max_iterations", "max_order", "omega_check")
+    weights = {k: arm[k] for k in ("w1", "w2") if arm[k].endswith(".json")}
+    design = _command(
+        "arm/design", log, {k: arm[k] for k in design_keys}, ["arm/identify"],
+        lambda c: [["design", _up(c, "identify", "plant"), "--w1", arm["w1"], "--w2", arm["w2"], "--dt", arm["dt"],
+                    "--max-iterations", arm["max_iterations"], "--max-order", arm["max_order"],
+                    *(["--omega-check", arm["omega_check"]] if arm["omega_check"] else []),
+                    "-o", c.directory / "controller.json"]], {"controller": "controller.json"}, inputs=weights)
+    # the coupled loop is checked with the identified plant and the linearization, as a link's
+    # export with its nominal and true plant
+    export = _command(
+        "arm/export", log, {k: arm[k] for k in ("formats", "name")}, ["arm/design", "arm/linearize"],
+        lambda c: [["export", _up(c, "design", "controller"), "--truth", _up(c, "linearize", "linearization"),
+                    "--format", arm["formats"], "--name", arm["name"], "-o", c.directory / "export"]],
+        arm_export_files(arm["formats"]))
+    effects = [item for option, key in (("--quantization", "quantization"), ("--saturation", "saturation"))
+               if arm[key] for item in (option, arm[key])]
+    trials = ["--iterations", arm["iterations"], *effects]
+    simulate = _command(
+        "arm/simulate", log, {k: arm[k] for k in ("iterations", "quantization", "saturation")}, ["arm/export"],
+        lambda c: [["simulate", _up(c, "export", "export"), *trials, "-o", c.directory / "trials.json"]],
+        {"trials": "trials.json"})
+    stages = [identify, _arm_linearize(), design, export, simulate]
+    if arm["arms"]:
+        stages.append(_command(
+            "arm/study", log, {k: arm[k] for k in ("iterations", "quantization", "saturation", "arms", "seed")},
+            ["arm/export"], lambda c: [["simulate", _up(c, "export", "export"), *trials, "--arms", arm["arms"],
+                                        "--seed", arm["seed"], "-o", c.directory / "study.json"]],
+            {"study": "study.json"}))
+    return stages
+
+
+def arm_export_files(formats: str) -> dict[str, str]:
+    """The files `ilc export` writes for the arm: export.json and each joint's export-joint<i>.*."""
+    files = {"export": "export.json"}
+    for joint in range(1, ARM_JOINTS + 1):
+        files.update({f"joint{joint}-{key}": file.replace("export", f"export-joint{joint}")
+                      for key, file in export_files(formats).items()})
+    return files
+
+
+def _arm_linearize() -> Stage:
+    """The arm linearized about the circle's mid-point beside the identified plant (ilccli.mimo)."""
+    def action(context: StageContext):
+        from .mimo import write_linearization
+
+        path = write_linearization(context.upstream["arm/identify"]["plant"], context.directory / "linearization.json")
+        return {"linearization": path}
+
+    return Stage("arm/linearize", action, needs=("arm/identify",))
 
 
 def _report_stage(runs, config, jobs=None) -> Stage:

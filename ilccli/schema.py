@@ -56,9 +56,11 @@ def check_config(config: dict[str, Any], where: str, *, weights: bool = True) ->
     for name, link in config["links"].items():
         _link(name, link, problem)
     _adaptive(config["adaptive"], problem)
+    _arm(config["arm"], problem)
     _memory(config, problem)
-    if not config["links"] and not config["adaptive"]["enabled"] and not config["analyze"]["thesis_controller"]:
-        problem("links", {}, "at least one [links.NAME] table (or adaptive.enabled = true)")
+    if not (config["links"] or config["adaptive"]["enabled"] or config["analyze"]["thesis_controller"]
+            or config["arm"]["enabled"]):
+        problem("links", {}, "at least one [links.NAME] table (or adaptive.enabled = true, or arm.enabled = true)")
 
 
 class _Problems:
@@ -286,6 +288,56 @@ def _adaptive(table, problem):
     _positive(table, "sat", prefix, problem)
     _at_least(table, "noise", 0, prefix, problem, integer=False)
     _at_least(table, "seed", 0, prefix, problem)
+
+
+def _arm(table, problem):
+    """[arm]: the records are checked when the stages will run; every value always."""
+    from .mimo import MIMO_ROUTE
+
+    prefix = "arm"
+    if table["enabled"]:
+        for key in ("estimation", "validation"):
+            path = table[key]
+            problem.check(bool(path) and Path(path).is_file(), f"{prefix}.{key}", path,
+                          "an existing two-channel record (CSV with t,r1,r2,u1,u2,y1,y2 and its sidecar)")
+            problem.check(_two_channel(path), f"{prefix}.{key}", path,
+                          "a multi-channel record: a CSV whose header has r1, r2, u1, u2, y1, y2 (this one has one "
+                          "channel; a single link goes in a [links.NAME] table)")
+    try:
+        order_range(table["orders"])
+    except ConfigError as exc:
+        problem(f"{prefix}.orders", table["orders"], f"LOW:HIGH with 1 <= LOW <= HIGH, e.g. 2:4 ({_first_line(exc)})")
+    _choice(table, "route", tuple(MIMO_ROUTE), prefix, problem)
+    _choice(table, "integrators", ("diagonal", "none"), prefix, problem)
+    _weight(table["w1"], f"{prefix}.w1", problem)
+    problem.check(table["w2"] != "cover", f"{prefix}.w2", table["w2"],
+                  "a weight 'tau=..,r0=..,rinf=..' or a transfer function (no cover for the arm's decentralized design)")
+    _weight(table["w2"], f"{prefix}.w2", problem)
+    _positive(table, "dt", prefix, problem)
+    _at_least(table, "max_iterations", 1, prefix, problem)
+    _at_least(table, "max_order", 1, prefix, problem)
+    if table["omega_check"]:
+        from .options import frequency_grid
+
+        try:
+            frequency_grid(table["omega_check"], f"{prefix}.omega_check", min_points=10)
+        except ConfigError as exc:
+            problem(f"{prefix}.omega_check", table["omega_check"],
+                    f"\"\" or LOW:HIGH:N with 0 < LOW < HIGH, N >= 10 ({_first_line(exc)})")
+    _export({"formats": table["formats"], "name": table["name"], "prewarp": 0.0}, prefix, problem)
+    problem.check("json" in [f.strip() for f in table["formats"].split(",")], f"{prefix}.formats", table["formats"],
+                  "formats including \"json\" (the trials run the exported JSON controllers)")
+    _at_least(table, "iterations", 1, prefix, problem)
+    for key in ("quantization", "saturation"):
+        _at_least(table, key, 0, prefix, problem, integer=False)
+    _at_least(table, "arms", 0, prefix, problem)
+    _at_least(table, "seed", 0, prefix, problem)
+
+
+def _two_channel(path) -> bool:
+    from .mimo import is_mimo_record
+
+    return is_mimo_record(path)
 
 
 def _weight(spec, key, problem, low_pass=False):
