@@ -19,6 +19,7 @@ from ilcbase.artifacts import write_artifact
 from ilcbase.errors import ArtifactError
 
 from .adaptive import adaptive_section
+from .arm import arm_section
 from .comparison import comparison_section
 from .design import design_section
 from .digital import digital_sections
@@ -48,7 +49,7 @@ class ReportFiles:
 
 SECTIONS: tuple[Callable[[Case], list], ...] = (
     summary_section, comparison_section, identification_section, reduction_section, design_section,
-    performance_section, digital_sections, learning_section, adaptive_section, provenance_section,
+    performance_section, digital_sections, learning_section, adaptive_section, arm_section, provenance_section,
 )
 
 

@@ -15,6 +15,11 @@ report reads it, and reads nothing else (it never recomputes results):
       thesis/analyze/analysis.json, analysis-filter.json     the thesis controller on (4.11)
       thesis/reference/models.json      the thesis's printed models as frequency responses
       arm/adaptive/adaptive-<variant>.json                   adaptive ILC (6.3-6.7)
+      arm/identify/plant.json           the arm's 2 x 2 plant (MIMO OE) and its coupling
+      arm/linearize/linearization.json  the arm linearized at the circle's mid-point, beside the identified plant
+      arm/design/controller.json        the decentralized design (one design per joint)
+      arm/export/export.json, export-joint<i>.*              coupled-loop checks, one export per joint
+      arm/simulate/trials.json, arm/study/study.json         robust ILC on the nonlinear arm, random arms
       report/                           the report stage's stamp
       report.html, report.pdf, report.json
 
@@ -50,6 +55,9 @@ _FILES = {
     "analysis-filter": ("analyze", "analysis-filter", "analysis-filter.json", "analysis"),
     "export": ("export", "export", "export.json", None),
     "reference": ("reference", "models", "models.json", "reference"),
+    "linearization": ("linearize", "linearization", "linearization.json", "model"),
+    "arm-trials": ("simulate", "trials", "trials.json", "trials"),
+    "arm-study": ("study", "study", "study.json", "trials"),
 }
 
 

@@ -1,0 +1,209 @@
+"""Report section of the arm case (issue 14): the 2-DOF arm as the rig.
+
+Reads the stages ``arm/identify`` (the 2 x 2 plant and its coupling), ``arm/linearize`` (the
+arm linearized about the circle's mid-point beside the identified plant, as frequency
+responses), ``arm/design`` and ``arm/export`` (the decentralized design, the coupled
+sampled-data loop and mu for the coupled plant on the identified plant and the linearization),
+``arm/simulate`` (robust ILC with the exported controllers on the nonlinear arm), ``arm/study``
+(random arms) and ``arm/adaptive`` (the adaptive ILC of ch. 6 on the same arm and circle), and
+the stage times of ``pipeline.json``. Every number is an artifact's; the figures draw the
+stored responses (magnitudes and ratios in dB are the only arithmetic done here).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ilcbase.artifacts import decode_array
+
+from .document import Figure, Paragraph, Plot, Section, Table
+from .figures import iteration_figure, magnitude_figure
+from .layout import ADAPTIVE_VARIANTS, Case
+
+__all__ = ["arm_section"]
+
+# The acceptance of issue 14 for the identified plant, over 0.1-30 rad/s (dB).
+_DIAGONAL_DB, _OFF_DIAGONAL_DB = 2.0, 6.0
+
+
+def arm_section(case: Case) -> list[Section]:
+    """Identification and coupling, design and mu, trials, random arms, time of the case."""
+    plant = case.artifact("arm", "plant")
+    if plant is None:
+        return []
+    blocks = [*_identification(case, plant), *_design(case), *_trials(case), *_study(case), *_timing(case)]
+    return [Section("The 2-DOF arm as the rig", tuple(blocks), key="arm")]
+
+
+def _db(x):
+    with np.errstate(divide="ignore"):
+        return 20 * np.log10(np.abs(x))
+
+
+def _identification(case, plant) -> list:
+    p = plant.payload
+    row = next(r for r in p["table"] if r["order"] == p["order"])
+    fits = " / ".join(f"{f:.2f} %" for f in row["validation_fit"])
+    blocks = [Paragraph(
+        f"The 2 x 2 plant from the records '{Path(p['records']['estimation']).name}' (estimation) and "
+        f"'{Path(p['records']['validation']).name}' (validation), both joints under their digital PD loops at "
+        f"{1e3 * p['dt']:g} ms: route {p['route']} (MIMO output error from the commands to the encoder angles, "
+        f"integrators {p.get('integrators', 'none')}), order {p['order']} of "
+        f"{', '.join(str(r['order']) for r in p['table'])} by mean validation fit (set-point following per "
+        f"joint: {fits}).")]
+    lin = case.artifact("arm", "linearization")
+    if lin is None:
+        return blocks
+    q, band, errors = lin.payload["q"], lin.payload["band"], lin.payload["error_db"]
+    rows = []
+    for name, value in errors.items():
+        diagonal = name[1] == name[2]
+        target = _DIAGONAL_DB if diagonal else _OFF_DIAGONAL_DB
+        where = "all of the band" if diagonal else "where above -20 dB of the diagonal"
+        rows.append((name, where, "-" if value is None else f"{value:.2f}", f"{target:g}",
+                     "below -20 dB everywhere (no target)" if value is None else
+                     ("met" if value <= target else "NOT met")))
+    blocks.append(Table(
+        f"Identified plant against the arm linearized about the circle's mid-point q = ({q[0]:.3f}, {q[1]:.3f}) deg: "
+        f"largest |error| over {band[0]:g}-{band[1]:g} rad/s (dB)",
+        ("element", "over", "largest |error| (dB)", "target (dB)", "verdict"), tuple(rows), key="arm-fit"))
+    omega = lin.array("omega")
+    G, L = lin.array("identified"), lin.array("linearization")
+    for title, elements, key in (("diagonal", ((0, 0), (1, 1)), "arm-bode-diagonal"),
+                                 ("off-diagonal (coupling)", ((0, 1), (1, 0)), "arm-bode-coupling")):
+        curves = {}
+        for i, j in elements:
+            curves[f"G{i + 1}{j + 1} identified"] = _db(G[:, i, j])
+            curves[f"G{i + 1}{j + 1} linearization"] = _db(L[:, i, j])
+        blocks.append(Figure(f"Arm plant, {title} elements: |G_ij| identified (MIMO OE) and of the linearization "
+                             "(deg/V)", Plot(magnitude_figure, (omega, curves), {"ylabel": "magnitude (dB)"}),
+                             key=key))
+    blocks += _coupling(lin)
+    return blocks
+
+
+def _coupling(lin) -> list:
+    """RGA and the off-diagonal-to-diagonal ratio per frequency (sysid.coupling of both plants)."""
+    ratio, rga = {}, {}
+    omega = np.asarray(lin.payload["coupling"]["omega"])
+    for label, key in (("identified", "identified_coupling"), ("linearization", "coupling")):
+        c = lin.payload[key]
+        r, lam = np.asarray(c["ratio"]), decode_array(c["rga"])
+        for i, j in ((0, 1), (1, 0)):
+            ratio[f"|G{i + 1}{j + 1}| / |G{i + 1}{i + 1}|, {label}"] = _db(r[:, i, j])
+        rga[f"|Lambda_11|, {label}"] = np.abs(lam[:, 0, 0])
+        rga[f"RGA number sum|Lambda - I|, {label}"] = np.sum(np.abs(lam - np.eye(lam.shape[1])), axis=(1, 2))
+    peak = max((float(np.max(v)), k) for k, v in ratio.items() if "linearization" in k)
+    return [
+        Paragraph(f"Coupling: the gain from the other joint's drive relative to the joint's own, per frequency, and "
+                  f"the relative gain array Lambda = G .* (G^-1)^T (1 on the diagonal and an RGA number of 0 for a "
+                  f"decoupled plant). On the linearization the strongest coupling is {peak[1].split(',')[0]} at "
+                  f"{peak[0]:.1f} dB."),
+        Figure("Arm coupling: off-diagonal-to-diagonal gain ratio per frequency",
+               Plot(magnitude_figure, (omega, ratio), {"ylabel": "ratio (dB)"}), key="arm-coupling-ratio"),
+        Figure("Arm coupling: relative gain array per frequency",
+               Plot(magnitude_figure, (omega, rga), {"ylabel": "|Lambda_11|, RGA number"}), key="arm-coupling-rga"),
+    ]
+
+
+def _design(case) -> list:
+    controller = case.artifact("arm", "controller")
+    if controller is None:
+        return []
+    c = controller.payload
+    rows = [(f"joint {i + 1}", str(order), f"{peak:.4f}") for i, (order, peak) in enumerate(zip(c["orders"],
+                                                                                               c["peaks"]))]
+    blocks = [Paragraph(
+        f"Decentralized design at {1e3 * c['dt']:g} ms (the thesis's way): one robust ILC design (5.3)-(5.8) per "
+        "joint on the identified diagonal element with the joint's inner PD loop closed, the other joint's coupling "
+        "left to the check below. No MIMO mu design (a full 2 x 2 performance block with diag(Delta1, Delta2)) "
+        "is part of this run."),
+        Table("Decentralized design: each joint's controller (reduced) and its robust performance peak (5.1), "
+              "decoupled", ("joint", "controller order", "peak (5.1)"), tuple(rows), key="arm-design")]
+    export = case.artifact("arm", "export")
+    if export is None or not export.payload.get("mimo"):
+        return blocks
+    checks = export.payload["checks"]
+    names = {"nominal": "identified plant", "truth": "linearization (nonlinear arm at the mid-point)"}
+    blocks.append(Table(
+        f"The exported controllers in the coupled sampled-data loop at {1e3 * export.payload['dt']:g} ms (ZOH plant, "
+        "inner PD loops, both joints' controllers): stability and mu for the coupled plant (diag(Delta1, Delta2) "
+        "and a full 2 x 2 performance block; below 1: robust performance)",
+        ("plant", "closed-loop poles", "largest |z|", "stable", "mu peak", "at (rad/s)"),
+        tuple((names.get(k, k), str(v["poles"]), f"{v['max_pole']:.6f}", "yes" if v["stable"] else "NO",
+               f"{v['mu_peak']:.4f}", f"{v['mu_frequency']:.4g}") for k, v in checks.items()), key="arm-coupled"))
+    curves = {f"mu, {names.get(k, k)}": (export.array(f"{k}_mu_omega"), export.array(f"{k}_mu")) for k in checks}
+    blocks.append(Figure("Decentralized design: mu (upper bound) for the coupled plant per frequency",
+                         Plot(magnitude_figure, (None, curves), {"ylabel": "mu", "bound": 1.0}), key="arm-mu"))
+    return blocks
+
+
+def _trials(case) -> list:
+    trials = case.artifact("arm", "arm-trials")
+    if trials is None:
+        return []
+    a, t = trials.payload["arm"], trials.payload
+    rms, sup = np.asarray(a["rms"]), np.asarray(a["sup"])
+    tool_rms, tool_sup = 1e3 * np.asarray(a["cartesian_rms"]), 1e3 * np.asarray(a["cartesian_sup"])
+    K = rms.shape[0]
+    effects = ", ".join(filter(None, (t.get("quantization") and f"encoder {t['quantization']:g} deg",
+                                      t.get("voltage_limit") and f"DAC +-{t['voltage_limit']:g} V"))) or "ideal sensors"
+    saturated = "" if a.get("saturated_last") is None else \
+        f" In the last trial {100 * a['saturated_last']:.1f} % of the samples are at a rail."
+    rows = [(f"robust ILC (decentralized, exported), joint {j + 1}", f"{rms[0, j]:.4g}", f"{rms[-1, j]:.4g}",
+             f"{100 * rms[-1, j] / rms[0, j]:.2f} %", f"{sup[0, j]:.4g} -> {sup[-1, j]:.4g}") for j in range(2)]
+    rows.append(("robust ILC, tool point (mm)", f"{tool_rms[0]:.4g}", f"{tool_rms[-1]:.4g}",
+                 f"{100 * tool_rms[-1] / tool_rms[0]:.2f} %", f"{tool_sup[0]:.4g} -> {tool_sup[-1]:.4g}"))
+    series = {f"robust ILC, joint {j + 1}": rms[:, j] for j in range(2)}
+    for variant in case.outputs.get("arm/adaptive", []):
+        adaptive = case.adaptive(variant)
+        if adaptive is None:
+            continue
+        r, s = np.asarray(adaptive.payload["adaptive"]["rms"]), np.asarray(adaptive.payload["adaptive"]["sup"])
+        rows += [(f"adaptive ILC ({ADAPTIVE_VARIANTS[variant]}), joint {j + 1}", f"{r[0, j]:.4g}", f"{r[-1, j]:.4g}",
+                  f"{100 * r[-1, j] / r[0, j]:.2f} %", f"{s[0, j]:.4g} -> {s[-1, j]:.4g}") for j in range(2)]
+        series.update({f"adaptive {variant}, joint {j + 1}": r[:, j] for j in range(2)})
+    return [
+        Paragraph(f"Robust ILC V_(k+1) = W1 (V_k + U_k) per joint with the exported controllers in the loop of the "
+                  f"nonlinear arm (RK4 under the ZOH), tracking the circle of sec. 6.2 in joint space, {K} trials, "
+                  f"{effects}; beside it the adaptive ILC of ch. 6 on the same arm and circle.{saturated}"),
+        Table("Trials on the nonlinear arm: RMS error per joint (deg) and of the tool point (mm), first and last "
+              "trial", ("run", "RMS trial 1", "RMS last trial", "last / first", "sup first -> last"), tuple(rows),
+              key="arm-trials"),
+        Figure("Arm: RMS joint error per trial, robust ILC with the exported controllers and adaptive ILC",
+               Plot(iteration_figure, (series,), {"ylabel": "RMS error (deg)"}), key="fig-arm-rms"),
+        Figure("Arm: Cartesian error of the tool point per trial, robust ILC",
+               Plot(iteration_figure, ({"RMS": tool_rms, "sup": tool_sup},), {"ylabel": "tool error (mm)"}),
+               key="fig-arm-tool"),
+    ]
+
+
+def _study(case) -> list:
+    study = case.artifact("arm", "arm-study")
+    if study is None:
+        return []
+    s = study.payload["study"]
+    ratios = decode_array(s["ratios"])
+    converged = np.all(ratios <= s["threshold"], axis=1)
+    worst = ratios.max(axis=0)
+    return [Paragraph(
+        f"Random arms: {ratios.shape[0]} arms (bar masses and inertias +-20 %, motor constants +-10 %, joint "
+        f"friction 0-0.05 N m s/rad, seed {s['seed']}), each with the same exported controllers and {s['iterations']} "
+        f"trials: {int(converged.sum())} of {ratios.shape[0]} ({100 * converged.mean():.1f} %) reach an RMS error of "
+        f"at most {100 * s['threshold']:g} % of trial 1 on both joints; worst last/first ratio "
+        f"{100 * worst[0]:.2f} % / {100 * worst[1]:.2f} %.")]
+
+
+def _timing(case) -> list:
+    pipeline = case.document("pipeline")
+    stages = [s for s in pipeline.payload["stages"] if s["name"].startswith("arm/")]
+    if not stages:
+        return []
+    rows = tuple((s["name"], s["status"], f"{s['ran_seconds']:.1f}") for s in stages)
+    total = sum(s["ran_seconds"] for s in stages)
+    cached = [s["name"] for s in stages if s["status"] == "cached"]
+    note = f" ({len(cached)} of them cached in this run, with the time of the run that made them)" if cached else ""
+    return [Table(f"Time of the arm's stages (pipeline.json; the report is not included): {total:.1f} s in all, "
+                  f"one after the other{note}", ("stage", "status", "seconds when it ran"), rows, key="arm-time")]
