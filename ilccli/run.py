@@ -5,7 +5,12 @@ the configuration (:mod:`ilccli.configuration`) and writing into its stage direc
 in :mod:`reports.layout`), so ``ilc run`` is exactly the sequence of commands the docs walk
 through. Stages form a DAG (each names the stages it needs, :mod:`ilccli.pipeline`); a link's
 stages are ``<link>/identify`` ... ``<link>/simulate``, the case-level ones ``thesis/analyze``,
-``thesis/export`` (the thesis controller at 4 ms), ``thesis/reference`` and ``arm/adaptive``.
+``thesis/export`` (the thesis controller at 4 ms), ``thesis/reference`` and ``arm/adaptive``; an
+enabled ``[arm]`` table (the shipped ``arm`` case) adds the whole arm: ``arm/identify`` (the 2 x 2
+plant), ``arm/linearize``, ``arm/design`` (decentralized), ``arm/export`` (the coupled loop
+checked, one export per joint), ``arm/simulate`` (robust ILC on the nonlinear arm) and
+``arm/study`` (random arms), the same subcommands dispatching on multi-channel input
+(:mod:`ilccli.mimo`).
 A stage's printed summary goes to ``out/<case>/log.txt``; the console gets one line per stage
 (and the stages' own progress lines) unless ``--quiet``.
 
