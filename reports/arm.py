@@ -134,10 +134,27 @@ def _design(case) -> list:
         ("plant", "closed-loop poles", "largest |z|", "stable", "mu peak", "at (rad/s)"),
         tuple((names.get(k, k), str(v["poles"]), f"{v['max_pole']:.6f}", "yes" if v["stable"] else "NO",
                f"{v['mu_peak']:.4f}", f"{v['mu_frequency']:.4g}") for k, v in checks.items()), key="arm-coupled"))
+    blocks += _mu_where(case, checks)
     curves = {f"mu, {names.get(k, k)}": (export.array(f"{k}_mu_omega"), export.array(f"{k}_mu")) for k in checks}
     blocks.append(Figure("Decentralized design: mu (upper bound) for the coupled plant per frequency",
                          Plot(magnitude_figure, (None, curves), {"ylabel": "mu", "bound": 1.0}), key="arm-mu"))
     return blocks
+
+
+def _mu_where(case, checks) -> list:
+    """Where mu for the identified plant peaks: the two plants' coupling at that frequency, side by side."""
+    lin = case.artifact("arm", "linearization")
+    if lin is None or "nominal" not in checks:
+        return []
+    frequency = checks["nominal"]["mu_frequency"]
+    omega = np.asarray(lin.payload["coupling"]["omega"])
+    k = int(np.argmin(np.abs(np.log(omega / frequency))))
+    ratios = {label: np.asarray(lin.payload[key]["ratio"])[k] for label, key in
+              (("identified", "identified_coupling"), ("linearization", "coupling"))}
+    text = "; ".join(f"|G{i + 1}{j + 1}| / |G{i + 1}{i + 1}| {_db(ratios['identified'][i, j]):.1f} dB identified, "
+                     f"{_db(ratios['linearization'][i, j]):.1f} dB on the linearization" for i, j in ((0, 1), (1, 0)))
+    return [Paragraph(f"mu for the identified plant peaks at {frequency:.4g} rad/s; there (nearest grid point "
+                      f"{omega[k]:.4g} rad/s) {text}.")]
 
 
 def _trials(case) -> list:
