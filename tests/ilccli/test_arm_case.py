@@ -185,3 +185,22 @@ def test_shipped_arm_case_loads_with_the_defaults():
     assert Path(arm["estimation"]).is_file() and not config["links"]
     # the thesis case has no arm stages
     assert not load_config(None, weights=False)["arm"]["enabled"]
+
+
+def test_arm_export_refuses_a_coupled_loop_the_truth_destabilizes(arm_case, tmp_path, capsys):
+    """A truth with 30x the arm's gain: the coupled loop is unstable, exit 3, no file written;
+    --force writes the files and the artifact says it was forced."""
+    from ilcbase.artifacts import decode_system, encode_system, write_artifact
+
+    _, out = arm_case
+    lin = read_artifact(out / "arm/linearize/linearization.json", "model").payload
+    truth = write_artifact(tmp_path / "loud.json", "model", {"system": encode_system(30 * decode_system(lin["system"]))})
+    prefix = tmp_path / "export"
+    argv = ["export", str(out / "arm/design/controller.json"), "--truth", str(truth), "--format", "json",
+            "-o", str(prefix)]
+    assert main(argv) == 3
+    assert "destabilizes the coupled sampled-data loop with the truth plant" in capsys.readouterr().err
+    assert not list(tmp_path.glob("export*"))
+    assert main([*argv, "--force"]) == 0
+    forced = read_artifact(prefix.with_suffix(".json"), "export").payload
+    assert forced["forced"] and not forced["checks"]["truth"]["stable"] and forced["checks"]["nominal"]["stable"]
