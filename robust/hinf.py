@@ -203,7 +203,9 @@ def check_hinf_assumptions(P, nmeas: int, ncon: int) -> None:
     """
     P = as_statespace(P, "P")
     _check_problem(P, nmeas, ncon)
-    A, B1, B2, C1, C2, D11, D12, D21, D22 = _partition(P, nmeas, ncon)
+    # the PBH and zero tests are not invariant under state scaling: a realization scaled
+    # over 1e8 took a controllable mode for an uncontrollable one (TB01ID's scaling is exact)
+    A, B1, B2, C1, C2, D11, D12, D21, D22 = _partition(_balanced(P), nmeas, ncon)
     _check_stabilizable(A, B2)
     _check_stabilizable(A.T, C2.T, detect=True)
     _check_rank_d12(D12, P)
@@ -477,7 +479,11 @@ class _Search:
                 return None, exc.info
             raise DesignError(f"SLICOT failed at gamma={gamma:.6g} (info {exc.info}): {exc}") from exc
         ak, bk, ck, dk = out[1:5] if routine is slycot.sb10ad else out[:4]
-        K = control.ss(ak, bk, ck, dk)
+        # SB10AD's controller coordinates can be scaled over many decades (state scalings
+        # 6e-5 .. 1e2, ||A_K|| 1e10 against poles below 3e3 on a D-scaled 2x2 plant), so
+        # (c I - A_K) of the w-plane map looks singular although c is no pole; the powers-of-2
+        # state scaling of TB01ID is exact and keeps the transfer function
+        K = _balanced(control.ss(ak, bk, ck, dk))
         N = lft_lower(P, K)
         margin = -float(np.max(np.linalg.eigvals(N.A).real)) if N.nstates else np.inf
         if not margin > 0.0:
