@@ -94,6 +94,9 @@ def register(subparsers) -> None:
                         "default is the unit-circle image of a w-plane grid, 400 points per decade)")
     renamed(parser, "--check", "--omega-check", "the dense frequency grid LOW:HIGH:N of the reported peaks; "
             "--check is `ilc config --check FILE`")
+    parser.add_argument("--structure", choices=("decentralized", "mimo"), help="a multi-channel plant (ilc identify of "
+                        "r1,r2,... records): one design per joint (decentralized, the default) or one n x n controller "
+                        "by mu-synthesis for the coupled plant (mimo)")
     parser.add_argument("--max-iterations", type=int, default=12, help="cap on D-K iterations (default 12)")
     parser.add_argument("--max-order", type=int, default=6, help="highest order of the reduction (default 6)")
     parser.add_argument("--reduce-rtol", type=float, default=0.02,
@@ -110,6 +113,9 @@ def run(args: argparse.Namespace) -> int:
     if multi is not None:   # a multi-channel identification: one digital design per joint
         dt = mimo.design_dt(args, multi)
         return mimo.design(args, multi, dt, _design_grid(args.omega, dt), _check_grid(args.omega_check, dt))
+    if args.structure is not None:
+        raise ConfigError(f"'--structure' applies to a multi-channel plant (ilc identify of r1,r2,... records); "
+                          f"'{args.plant}' is single-channel: leave it out")
     inputs = {"plant": args.plant}
     Gn = system_file(args.plant, "NOMINAL.json", kinds=_PLANT_KINDS)
     W1 = weight(args.w1, "--w1", inputs)

@@ -147,9 +147,11 @@ def design_dt(args, artifact) -> float:
 
 
 def design(args, artifact, dt, omega, check) -> int:
-    """``ilc design MIMO_PLANT.json``: one digital robust ILC design per joint (the thesis's way)."""
+    """``ilc design MIMO_PLANT.json``: the decentralized design (one digital robust ILC design per
+    joint, the thesis's way) or, with ``--structure mimo``, one n x n controller by mu-synthesis
+    for the coupled plant (:func:`robust.mimo_rilc`); either is then judged on the coupled plant."""
     from ilcbase.progress import status
-    from robust import coupled_loop_poles, coupled_mu, decentralized_rilc, inner_closed
+    from robust import coupled_loop_poles, coupled_mu, inner_closed
     from sysid import controller_system
     from sysid.controller import PDController
 
@@ -159,40 +161,62 @@ def design(args, artifact, dt, omega, check) -> int:
                           ("cover_minimum", args.cover_minimum)):
         if value is not None:
             raise ConfigError(f"'--{option.replace('_', '-')}' applies to a single-channel design; '{args.plant}' is "
-                              "a multi-channel plant (decentralized design): leave it out")
+                              "a multi-channel plant: leave it out")
     if args.w2.strip().lower() == "cover":
         raise ConfigError(f"'--w2 cover' applies to a single-channel design; '{args.plant}' is a multi-channel plant: "
                           "give W2 as 'tau=..,r0=..,rinf=..' or a transfer function")
+    structure = args.structure or "decentralized"
     payload, inputs = artifact.payload, {"plant": args.plant}
     G = decode_system(payload["system"], f"'{args.plant}', field 'system'")
     inner = _inner_controllers(payload, args.plant, PDController)
     W1, W2 = weight(args.w1, "--w1", inputs), weight(args.w2, "--w2", inputs)
-    plants = [inner_closed(element, controller_system([inner[i]], dt), dt)
-              for i, element in enumerate(_diagonal(payload, args.plant, dt))]
-    result = decentralized_rilc(plants, W1, W2, dt=dt, omega=omega, omega_check=check,
-                                max_iterations=args.max_iterations, max_reduced_order=args.max_order,
-                                reduce_rtol=args.reduce_rtol)
     P = controller_system(inner, dt)
-    poles = coupled_loop_poles(G, P, result.controller, dt)
-    mu = coupled_mu(G, P, result.controller, W1, W2, dt)
-    document = {"mimo": True, "structure": "decentralized", "decentralized": result.to_dict(),
-                "system": encode_system(result.controller), "plant": encode_system(G), "inner": encode_system(P),
-                "inner_controllers": [c.to_dict() for c in inner], "w1": encode_system(W1), "w2": encode_system(W2),
-                "dt": dt, "peaks": result.peaks, "orders": [int(d.controller.nstates) for d in result.designs],
+    options = {"omega": omega, "omega_check": check, "max_iterations": args.max_iterations,
+               "max_reduced_order": args.max_order, "reduce_rtol": args.reduce_rtol}
+    if structure == "mimo":
+        record, K = _mimo_design(inner_closed(G, P, dt), W1, W2, dt, options)
+    else:
+        record, K = _decentralized_design(payload, args.plant, inner, W1, W2, dt, options)
+    poles = coupled_loop_poles(G, P, K, dt)
+    mu = coupled_mu(G, P, K, W1, W2, dt)
+    document = {"mimo": True, "structure": structure, **record, "system": encode_system(K),
+                "plant": encode_system(G), "inner": encode_system(P), "inner_controllers": [c.to_dict() for c in inner],
+                "w1": encode_system(W1), "w2": encode_system(W2), "dt": dt,
                 "coupled": {"plant": "identified", "max_pole": float(np.abs(poles).max()),
                             "mu_peak": float(mu.peak), "mu_frequency": float(mu.peak_frequency)}}
     config = {k: getattr(args, k) for k in ("w1", "w2", "omega", "omega_check", "max_iterations", "max_order",
-                                            "reduce_rtol", "dt")}
+                                            "reduce_rtol", "dt", "structure")}
     written = write_artifact(args.output, "controller", document, inputs=inputs, config=config,
                              arrays={"coupled_mu_omega": mu.omega, "coupled_mu": mu.upper})
-    print(f"decentralized design at dt = {dt:g} s: joint controllers of order "
-          f"{', '.join(map(str, document['orders']))}, robust performance peaks (5.1) "
-          f"{', '.join(f'{p:.4f}' for p in result.peaks)} (each joint decoupled)")
     print(f"coupled loop on the identified plant: largest |z| = {document['coupled']['max_pole']:.6f}; mu for the "
           f"coupled plant (diag(Delta1, Delta2), full performance block) {mu.peak:.4f} at "
           f"{mu.peak_frequency:.4g} rad/s")
     status(f"wrote {written}")
     return 0
+
+
+def _decentralized_design(payload, path, inner, W1, W2, dt, options):
+    from robust import decentralized_rilc, inner_closed
+    from sysid import controller_system
+
+    plants = [inner_closed(element, controller_system([inner[i]], dt), dt)
+              for i, element in enumerate(_diagonal(payload, path, dt))]
+    result = decentralized_rilc(plants, W1, W2, dt=dt, **options)
+    orders = [int(d.controller.nstates) for d in result.designs]
+    print(f"decentralized design at dt = {dt:g} s: joint controllers of order {', '.join(map(str, orders))}, robust "
+          f"performance peaks (5.1) {', '.join(f'{p:.4f}' for p in result.peaks)} (each joint decoupled)")
+    return {"decentralized": result.to_dict(), "peaks": result.peaks, "orders": orders}, result.controller
+
+
+def _mimo_design(T, W1, W2, dt, options):
+    from robust import mimo_rilc
+
+    result = mimo_rilc(T, W1, W2, dt=dt, **options)
+    print(f"MIMO design at dt = {dt:g} s (mu-synthesis for the coupled plant): controller of order {result.order} "
+          f"({result.full.nstates} before reduction), mu peak {result.mu_peak:.4f} ({result.mu_peak_full:.4f} full); "
+          f"closed loop on the plant designed for: largest |z| = {result.loop_radius:.6f}")
+    return {"mimo_design": result.to_dict(), "peaks": [result.mu_peak], "orders": [result.order],
+            "full_order": int(result.full.nstates)}, result.controller
 
 
 def _diagonal(payload, path, dt):
@@ -212,7 +236,7 @@ def _diagonal(payload, path, dt):
 
 def _inner_controllers(payload, path, PDController):
     records = payload.get("controller")
-    if not isinstance(records, list) or not records:
+    if not isinstance(records, list) or not records or not all(isinstance(r, dict) for r in records):
         raise ConfigError(f"'{path}', field 'controller': expected the PD controller of each joint's inner loop "
                           f"(a list, as the arm records' sidecars give), got {records!r}")
     return tuple(PDController.from_dict(c, where=f"'{path}', field 'controller[{j}]'") for j, c in enumerate(records))
@@ -226,7 +250,7 @@ def export(args, artifact, refuse) -> int:
     ``refuse`` prints the refusal of an unstable loop (exit 3) in the words of ``ilc export``.
     """
     from ilcbase.progress import status
-    from robust import coupled_loop_poles, coupled_mu, discretize, export_controller, learning_law
+    from robust import coupled_loop_poles, coupled_mu, learning_law
 
     from .options import system_file, weight
 
@@ -266,22 +290,11 @@ def export(args, artifact, refuse) -> int:
                    "coupling, or the MIMO design; --force writes it anyway. Nothing was written.")
         return 3
     learning = learning_law(W1, dt)
-    joints = []
     prefix = Path(args.output)
-    designs = payload["decentralized"]["designs"]
-    for i in range(len(designs)):
-        discrete = discretize(C[i, i], dt)
-        joint_prefix = prefix.with_name(f"{prefix.name}-joint{i + 1}")
-        record = {"joint": i + 1, "of": str(prefix.with_suffix(".json").name), "w1": encode_system(W1),
-                  "w2": encode_system(W2), "plant": payload["decentralized"]["plants"][i], "filter_included": False}
-        written = export_controller(discrete, joint_prefix, args.format, c_name=f"{args.name}_joint{i + 1}",
-                                    inputs=inputs, learning=learning, forced=bool(unstable), record=record)
-        joints.append({"joint": i + 1, "file": Path(written["json"]).name if "json" in written else None,
-                       "files": sorted(Path(p).name for p in written.values()),
-                       "system": encode_system(discrete.implementation)})
-        for file in written.values():
-            status(f"wrote {file}")
-    document = {"mimo": True, "structure": payload.get("structure", "decentralized"), "dt": dt, "joints": joints,
+    writer = _export_mimo if payload.get("structure") == "mimo" else _export_joints
+    files = writer(payload, C, dt, prefix, args, {"inputs": inputs, "learning": learning, "forced": bool(unstable),
+                                                  "w1": encode_system(W1), "w2": encode_system(W2)})
+    document = {"mimo": True, "structure": payload.get("structure", "decentralized"), "dt": dt, **files,
                 "learning": learning.to_dict(), "w1": encode_system(W1), "w2": encode_system(W2),
                 "inner": payload["inner"], "plant": encode_system(systems["nominal"]),
                 "truth": None if systems["truth"] is None else encode_system(systems["truth"]),
@@ -298,29 +311,54 @@ def export(args, artifact, refuse) -> int:
     return 0
 
 
+def _export_joints(payload, C, dt, prefix, args, common):
+    """The decentralized design: each joint's SISO controller through the SISO export (sections)."""
+    from ilcbase.progress import status
+    from robust import discretize, export_controller
+
+    joints = []
+    for i in range(len(payload["decentralized"]["designs"])):
+        discrete = discretize(C[i, i], dt)
+        record = {"joint": i + 1, "of": prefix.with_suffix(".json").name, "w1": common["w1"], "w2": common["w2"],
+                  "plant": payload["decentralized"]["plants"][i], "filter_included": False}
+        written = export_controller(discrete, prefix.with_name(f"{prefix.name}-joint{i + 1}"), args.format,
+                                    c_name=f"{args.name}_joint{i + 1}", inputs=common["inputs"],
+                                    learning=common["learning"], forced=common["forced"], record=record)
+        joints.append({"joint": i + 1, "file": Path(written["json"]).name if "json" in written else None,
+                       "files": sorted(Path(p).name for p in written.values()),
+                       "system": encode_system(discrete.implementation)})
+        for file in written.values():
+            status(f"wrote {file}")
+    return {"joints": joints}
+
+
+def _export_mimo(payload, C, dt, prefix, args, common):
+    """The MIMO design: one n x n state-space controller (robust.mimo_controller; C with an n-in/n-out step)."""
+    from ilcbase.progress import status
+    from robust import export_controller, mimo_controller
+
+    record = {"of": prefix.with_suffix(".json").name, "w1": common["w1"], "w2": common["w2"]}
+    written = export_controller(mimo_controller(C, dt), prefix.with_name(f"{prefix.name}-mimo"), args.format,
+                                c_name=args.name, inputs=common["inputs"], learning=common["learning"],
+                                forced=common["forced"], record=record)
+    for file in written.values():
+        status(f"wrote {file}")
+    return {"controller": {"file": Path(written["json"]).name if "json" in written else None,
+                           "files": sorted(Path(p).name for p in written.values())}}
+
+
 # ---- ilc simulate ------------------------------------------------------------------------------
 
 def simulate(args, artifact) -> int:
     """``ilc simulate MIMO_EXPORT.json``: robust ILC on the nonlinear arm, or ``--arms N`` random arms."""
     from ilcbase.progress import status
     from ilc import arm_study, robust_ilc_arm
-    from robust import DiscreteController
 
     from .options import weight
 
     _refuse_siso_options(args, SIMULATE_SISO_ONLY, "controller")
     payload, path, inputs = artifact.payload, Path(args.controller), {"controller": str(args.controller)}
-    controllers = []
-    for joint in payload["joints"]:
-        if not joint.get("file"):
-            raise ConfigError(f"'{path}': joint {joint['joint']} was exported without JSON; export with "
-                              "--format json,... so its controller can be run")
-        joint_path = path.with_name(joint["file"])
-        if not joint_path.is_file():
-            raise ConfigError(f"'{path}': the export of joint {joint['joint']}, '{joint_path}', is missing")
-        inputs[f"joint{joint['joint']}"] = str(joint_path)
-        # the controller as its sections run on the target, as `ilc simulate` runs a SISO export
-        controllers.append(DiscreteController.from_dict(read_artifact(joint_path, "export").payload).implementation)
+    controllers = _exported_controllers(payload, path, inputs)
     W1 = weight(args.w1, "--w1", inputs) if args.w1 else decode_system(payload["w1"], f"'{path}', field 'w1'")
     options = {"quantization": args.quantization or None, "voltage_limit": args.saturation or None,
                "inner": decode_system(payload["inner"], f"'{path}', field 'inner'"), "dt": float(payload["dt"])}
@@ -341,6 +379,27 @@ def simulate(args, artifact) -> int:
         print(result.summary())
     status(f"wrote {written}")
     return 0
+
+
+def _exported_controllers(payload, path, inputs):
+    """The controllers as the target runs them, read from the export's files (as a SISO export is)."""
+    from robust import read_export
+
+    if payload.get("structure") == "mimo":
+        parts = [{"label": "the MIMO controller", "key": "controller", **payload["controller"]}]
+    else:
+        parts = [{"label": f"joint {j['joint']}", "key": f"joint{j['joint']}", **j} for j in payload["joints"]]
+    controllers = []
+    for part in parts:
+        if not part.get("file"):
+            raise ConfigError(f"'{path}': {part['label']} was exported without JSON; export with --format json,... "
+                              "so its controller can be run")
+        file = path.with_name(part["file"])
+        if not file.is_file():
+            raise ConfigError(f"'{path}': the export of {part['label']}, '{file}', is missing")
+        inputs[part["key"]] = str(file)
+        controllers.append(read_export(file).implementation)
+    return controllers if len(controllers) > 1 else controllers[0]
 
 
 def _trials_document(result, options) -> dict:

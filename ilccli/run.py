@@ -338,41 +338,61 @@ def arm_stages(arm: dict[str, Any], log) -> list[Stage]:
         lambda c: [["identify", records["estimation"], "--validate", records["validation"], "--orders", arm["orders"],
                     "--route", arm["route"], "--integrators", arm["integrators"], "-o", c.directory / "plant.json"]],
         {"plant": "plant.json"}, inputs=inputs)
-    design_keys = ("w1", "w2", "dt", "max_iterations", "max_order", "omega_check")
-    weights = {k: arm[k] for k in ("w1", "w2") if arm[k].endswith(".json")}
-    design = _command(
-        "arm/design", log, {k: arm[k] for k in design_keys}, ["arm/identify"],
-        lambda c: [["design", _up(c, "identify", "plant"), "--w1", arm["w1"], "--w2", arm["w2"], "--dt", arm["dt"],
-                    "--max-iterations", arm["max_iterations"], "--max-order", arm["max_order"],
-                    *(["--omega-check", arm["omega_check"]] if arm["omega_check"] else []),
-                    "-o", c.directory / "controller.json"]], {"controller": "controller.json"}, inputs=weights)
-    # the coupled loop is checked with the identified plant and the linearization, as a link's
-    # export with its nominal and true plant
-    export = _command(
-        "arm/export", log, {k: arm[k] for k in ("formats", "name")}, ["arm/design", "arm/linearize"],
-        lambda c: [["export", _up(c, "design", "controller"), "--truth", _up(c, "linearize", "linearization"),
-                    "--format", arm["formats"], "--name", arm["name"], "-o", c.directory / "export"]],
-        arm_export_files(arm["formats"]))
-    effects = [item for option, key in (("--quantization", "quantization"), ("--saturation", "saturation"))
-               if arm[key] for item in (option, arm[key])]
-    trials = ["--iterations", arm["iterations"], *effects]
-    simulate = _command(
-        "arm/simulate", log, {k: arm[k] for k in ("iterations", "quantization", "saturation")}, ["arm/export"],
-        lambda c: [["simulate", _up(c, "export", "export"), *trials, "-o", c.directory / "trials.json"]],
-        {"trials": "trials.json"})
-    stages = [identify, _arm_linearize(), design, export, simulate]
-    if arm["arms"]:
+    stages = [identify, _arm_linearize()]
+    for structure in arm["designs"]:
+        stages += _arm_design_stages(arm, structure, log)
+    if arm["arms"]:   # the random arms with the first design's export
+        export = f"{_ARM_PREFIX[arm['designs'][0]]}export"
         stages.append(_command(
-            "arm/study", log, {k: arm[k] for k in ("iterations", "quantization", "saturation", "arms", "seed")},
-            ["arm/export"], lambda c: [["simulate", _up(c, "export", "export"), *trials, "--arms", arm["arms"],
-                                        "--seed", arm["seed"], "-o", c.directory / "study.json"]],
+            "arm/study", log, {**{k: arm[k] for k in ("iterations", "quantization", "saturation", "arms", "seed")},
+                               "design": arm["designs"][0]},
+            [f"arm/{export}"], lambda c: [["simulate", _up(c, export, "export"), *_arm_trials(arm), "--arms",
+                                           arm["arms"], "--seed", arm["seed"], "-o", c.directory / "study.json"]],
             {"study": "study.json"}))
     return stages
 
 
-def arm_export_files(formats: str) -> dict[str, str]:
-    """The files `ilc export` writes for the arm: export.json and each joint's export-joint<i>.*."""
+# The stage names of each design: arm/design, arm/export, arm/simulate and arm/mimo-design, ...
+_ARM_PREFIX = {"decentralized": "", "mimo": "mimo-"}
+
+
+def _arm_design_stages(arm, structure, log) -> list[Stage]:
+    """Design, export (the coupled loop checked with the identified plant and the linearization,
+    as a link's export with its nominal and true plant) and trials of one design structure."""
+    design, export, simulate = (f"{_ARM_PREFIX[structure]}{s}" for s in ("design", "export", "simulate"))
+    design_keys = ("w1", "w2", "dt", "max_iterations", "max_order", "omega_check")
+    weights = {k: arm[k] for k in ("w1", "w2") if arm[k].endswith(".json")}
+    return [
+        _command(f"arm/{design}", log, {**{k: arm[k] for k in design_keys}, "structure": structure}, ["arm/identify"],
+                 lambda c: [["design", _up(c, "identify", "plant"), "--structure", structure, "--w1", arm["w1"],
+                             "--w2", arm["w2"], "--dt", arm["dt"], "--max-iterations", arm["max_iterations"],
+                             "--max-order", arm["max_order"],
+                             *(["--omega-check", arm["omega_check"]] if arm["omega_check"] else []),
+                             "-o", c.directory / "controller.json"]], {"controller": "controller.json"},
+                 inputs=weights),
+        _command(f"arm/{export}", log, {k: arm[k] for k in ("formats", "name")}, [f"arm/{design}", "arm/linearize"],
+                 lambda c: [["export", _up(c, design, "controller"), "--truth", _up(c, "linearize", "linearization"),
+                             "--format", arm["formats"], "--name", arm["name"], "-o", c.directory / "export"]],
+                 arm_export_files(arm["formats"], structure)),
+        _command(f"arm/{simulate}", log, {k: arm[k] for k in ("iterations", "quantization", "saturation")},
+                 [f"arm/{export}"], lambda c: [["simulate", _up(c, export, "export"), *_arm_trials(arm),
+                                                "-o", c.directory / "trials.json"]], {"trials": "trials.json"}),
+    ]
+
+
+def _arm_trials(arm) -> list:
+    effects = [item for option, key in (("--quantization", "quantization"), ("--saturation", "saturation"))
+               if arm[key] for item in (option, arm[key])]
+    return ["--iterations", arm["iterations"], *effects]
+
+
+def arm_export_files(formats: str, structure: str = "decentralized") -> dict[str, str]:
+    """The files `ilc export` writes for the arm: export.json and each joint's export-joint<i>.*
+    (the MIMO design: export-mimo.*)."""
     files = {"export": "export.json"}
+    if structure == "mimo":
+        return {**files, **{f"mimo-{key}": file.replace("export", "export-mimo")
+                            for key, file in export_files(formats).items()}}
     for joint in range(1, ARM_JOINTS + 1):
         files.update({f"joint{joint}-{key}": file.replace("export", f"export-joint{joint}")
                       for key, file in export_files(formats).items()})

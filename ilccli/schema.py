@@ -24,11 +24,12 @@ from sysid.selection import SELECTION_RULES
 
 from .configuration import LINK_STAGES
 
-__all__ = ["check_config", "memory_estimate", "ADAPTIVE_VARIANTS", "EXPORT_FORMATS", "RESERVED_GROUPS"]
+__all__ = ["check_config", "memory_estimate", "ADAPTIVE_VARIANTS", "ARM_DESIGNS", "EXPORT_FORMATS", "RESERVED_GROUPS"]
 
 ADAPTIVE_VARIANTS = ("sgn", "filtered", "sat", "sgn-noise")
 EXPORT_FORMATS = ("json", "mat", "c")
 RESERVED_GROUPS = ("thesis", "arm", "report")
+ARM_DESIGNS = ("decentralized", "mimo")
 # What each link stage needs before it (the pipeline's DAG, thesis chapters 4 and 5).
 # The simulate stage runs the exported controller, so it needs "export".
 NEEDS = {"identify": (), "reduce": ("identify",), "design": ("reduce",), "analyze": ("design",),
@@ -313,6 +314,9 @@ def _arm(table, problem):
     problem.check(table["w2"] != "cover", f"{prefix}.w2", table["w2"],
                   "a weight 'tau=..,r0=..,rinf=..' or a transfer function (no cover for the arm's decentralized design)")
     _weight(table["w2"], f"{prefix}.w2", problem)
+    designs = table["designs"]
+    problem.check(bool(designs) and all(d in ARM_DESIGNS for d in designs) and len(set(designs)) == len(designs),
+                  f"{prefix}.designs", designs, f"some of {', '.join(map(repr, ARM_DESIGNS))}, each once")
     _positive(table, "dt", prefix, problem)
     _at_least(table, "max_iterations", 1, prefix, problem)
     _at_least(table, "max_order", 1, prefix, problem)

@@ -108,40 +108,69 @@ def _coupling(lin) -> list:
     ]
 
 
+# The designs of the arm case: artifact names (reports.layout) of design, export and trials.
+_DESIGNS = {"decentralized": ("controller", "export", "arm-trials"),
+            "mimo": ("mimo-controller", "mimo-export", "mimo-trials")}
+_NAMES = {"decentralized": "decentralized", "mimo": "MIMO (mu-synthesis)"}
+_PLANTS = {"nominal": "identified plant", "truth": "linearization (nonlinear arm at the mid-point)"}
+
+
+def _designs(case) -> dict:
+    """structure -> (controller, export) artifacts of the designs this run configured."""
+    found = {}
+    for structure, (design, export, _) in _DESIGNS.items():
+        controller = case.artifact("arm", design)
+        if controller is not None:
+            exported = case.artifact("arm", export)
+            found[structure] = (controller, exported if exported is not None and exported.payload.get("mimo") else None)
+    return found
+
+
 def _design(case) -> list:
-    controller = case.artifact("arm", "controller")
-    if controller is None:
+    designs = _designs(case)
+    if not designs:
         return []
-    c = controller.payload
-    rows = [(f"joint {i + 1}", str(order), f"{peak:.4f}") for i, (order, peak) in enumerate(zip(c["orders"],
-                                                                                               c["peaks"]))]
     blocks = [Paragraph(
-        f"Decentralized design at {1e3 * c['dt']:g} ms (the thesis's way): one robust ILC design (5.3)-(5.8) per "
-        "joint on the identified diagonal element with the joint's inner PD loop closed, the other joint's coupling "
-        "left to the check below. No MIMO mu design (a full 2 x 2 performance block with diag(Delta1, Delta2)) "
-        "is part of this run."),
-        Table("Decentralized design: each joint's controller (reduced) and its robust performance peak (5.1), "
-              "decoupled", ("joint", "controller order", "peak (5.1)"), tuple(rows), key="arm-design")]
-    export = case.artifact("arm", "export")
-    if export is None or not export.payload.get("mimo"):
+        "Designs at the records' sample time: the decentralized design (the thesis's way) is one robust ILC design "
+        "(5.3)-(5.8) per joint on the identified diagonal element with the joint's inner PD loop closed, the other "
+        "joint's coupling left to the check below; its peaks are each joint's (5.1), decoupled. The MIMO design is "
+        "one 2 x 2 controller by mu-synthesis for the coupled plant with its inner loops closed (uncertainty "
+        "diag(Delta1, Delta2), W2 per joint, a full 2 x 2 performance block on W1 S); its peak is that mu. "
+        + ("" if "mimo" in designs else "No MIMO design is part of this run."))]
+    rows = []
+    for structure, (controller, _) in designs.items():
+        c = controller.payload
+        rows.append((_NAMES[structure], ", ".join(map(str, c["orders"])),
+                     ", ".join(f"{p:.4f}" for p in c["peaks"]), f"{1e3 * c['dt']:g} ms"))
+    blocks.append(Table("Designs: controller order(s) (reduced) and the design's own peak(s)",
+                        ("design", "controller order", "peak as designed", "sample time"), tuple(rows),
+                        key="arm-design"))
+    rows, curves = [], {}
+    for structure, (_, export) in designs.items():
+        if export is None:
+            continue
+        for k, v in export.payload["checks"].items():
+            rows.append((_NAMES[structure], _PLANTS.get(k, k), str(v["poles"]), f"{v['max_pole']:.6f}",
+                         "yes" if v["stable"] else "NO", f"{v['mu_peak']:.4f}", f"{v['mu_frequency']:.4g}"))
+            curves[f"{_NAMES[structure]}, {_PLANTS.get(k, k).split(' (')[0]}"] = (export.array(f"{k}_mu_omega"),
+                                                                                 export.array(f"{k}_mu"))
+    if not rows:
         return blocks
-    checks = export.payload["checks"]
-    names = {"nominal": "identified plant", "truth": "linearization (nonlinear arm at the mid-point)"}
     blocks.append(Table(
-        f"The exported controllers in the coupled sampled-data loop at {1e3 * export.payload['dt']:g} ms (ZOH plant, "
-        "inner PD loops, both joints' controllers): stability and mu for the coupled plant (diag(Delta1, Delta2) "
-        "and a full 2 x 2 performance block; below 1: robust performance)",
-        ("plant", "closed-loop poles", "largest |z|", "stable", "mu peak", "at (rad/s)"),
-        tuple((names.get(k, k), str(v["poles"]), f"{v['max_pole']:.6f}", "yes" if v["stable"] else "NO",
-               f"{v['mu_peak']:.4f}", f"{v['mu_frequency']:.4g}") for k, v in checks.items()), key="arm-coupled"))
-    blocks += _mu_where(case, checks)
-    curves = {f"mu, {names.get(k, k)}": (export.array(f"{k}_mu_omega"), export.array(f"{k}_mu")) for k in checks}
-    blocks.append(Figure("Decentralized design: mu (upper bound) for the coupled plant per frequency",
+        "The exported controllers in the coupled sampled-data loop (ZOH plant, inner PD loops, the controllers of "
+        "both joints): stability and mu for the coupled plant (diag(Delta1, Delta2) and a full 2 x 2 performance "
+        "block, the same figure for both designs; below 1: robust performance)",
+        ("design", "plant", "closed-loop poles", "largest |z|", "stable", "mu peak", "at (rad/s)"), tuple(rows),
+        key="arm-coupled"))
+    for structure, (_, export) in designs.items():
+        if export is not None:
+            blocks += _mu_where(case, structure, export.payload["checks"])
+    blocks.append(Figure("mu (upper bound) for the coupled plant per frequency, each exported design",
                          Plot(magnitude_figure, (None, curves), {"ylabel": "mu", "bound": 1.0}), key="arm-mu"))
     return blocks
 
 
-def _mu_where(case, checks) -> list:
+def _mu_where(case, structure, checks) -> list:
     """Where mu for the identified plant peaks: the two plants' coupling at that frequency, side by side."""
     lin = case.artifact("arm", "linearization")
     if lin is None or "nominal" not in checks:
@@ -153,27 +182,28 @@ def _mu_where(case, checks) -> list:
               (("identified", "identified_coupling"), ("linearization", "coupling"))}
     text = "; ".join(f"|G{i + 1}{j + 1}| / |G{i + 1}{i + 1}| {_db(ratios['identified'][i, j]):.1f} dB identified, "
                      f"{_db(ratios['linearization'][i, j]):.1f} dB on the linearization" for i, j in ((0, 1), (1, 0)))
-    return [Paragraph(f"mu for the identified plant peaks at {frequency:.4g} rad/s; there (nearest grid point "
+    return [Paragraph(f"The {_NAMES[structure]} design: mu for the identified plant peaks at "
+                      f"{frequency:.4g} rad/s; there (nearest grid point "
                       f"{omega[k]:.4g} rad/s) {text}.")]
 
 
 def _trials(case) -> list:
-    trials = case.artifact("arm", "arm-trials")
-    if trials is None:
+    runs = {structure: case.artifact("arm", names[2]) for structure, names in _DESIGNS.items()}
+    runs = {k: v for k, v in runs.items() if v is not None}
+    if not runs:
         return []
-    a, t = trials.payload["arm"], trials.payload
-    rms, sup = np.asarray(a["rms"]), np.asarray(a["sup"])
-    tool_rms, tool_sup = 1e3 * np.asarray(a["cartesian_rms"]), 1e3 * np.asarray(a["cartesian_sup"])
-    K = rms.shape[0]
-    effects = ", ".join(filter(None, (t.get("quantization") and f"encoder {t['quantization']:g} deg",
-                                      t.get("voltage_limit") and f"DAC +-{t['voltage_limit']:g} V"))) or "ideal sensors"
-    saturated = "" if a.get("saturated_last") is None else \
-        f" In the last trial {100 * a['saturated_last']:.1f} % of the samples are at a rail."
-    rows = [(f"robust ILC (decentralized, exported), joint {j + 1}", f"{rms[0, j]:.4g}", f"{rms[-1, j]:.4g}",
-             f"{100 * rms[-1, j] / rms[0, j]:.2f} %", f"{sup[0, j]:.4g} -> {sup[-1, j]:.4g}") for j in range(2)]
-    rows.append(("robust ILC, tool point (mm)", f"{tool_rms[0]:.4g}", f"{tool_rms[-1]:.4g}",
-                 f"{100 * tool_rms[-1] / tool_rms[0]:.2f} %", f"{tool_sup[0]:.4g} -> {tool_sup[-1]:.4g}"))
-    series = {f"robust ILC, joint {j + 1}": rms[:, j] for j in range(2)}
+    rows, series, tool = [], {}, {}
+    for structure, trials in runs.items():
+        a = trials.payload["arm"]
+        rms, sup = np.asarray(a["rms"]), np.asarray(a["sup"])
+        tool_rms, tool_sup = 1e3 * np.asarray(a["cartesian_rms"]), 1e3 * np.asarray(a["cartesian_sup"])
+        name = f"robust ILC, {_NAMES[structure]}"
+        rows += [(f"{name}, joint {j + 1}", f"{rms[0, j]:.4g}", f"{rms[-1, j]:.4g}",
+                  f"{100 * rms[-1, j] / rms[0, j]:.2f} %", f"{sup[0, j]:.4g} -> {sup[-1, j]:.4g}") for j in range(2)]
+        rows.append((f"{name}, tool point (mm)", f"{tool_rms[0]:.4g}", f"{tool_rms[-1]:.4g}",
+                     f"{100 * tool_rms[-1] / tool_rms[0]:.2f} %", f"{tool_sup[0]:.4g} -> {tool_sup[-1]:.4g}"))
+        series.update({f"{_NAMES[structure]}, joint {j + 1}": rms[:, j] for j in range(2)})
+        tool.update({f"{_NAMES[structure]}, RMS": tool_rms, f"{_NAMES[structure]}, sup": tool_sup})
     for variant in case.outputs.get("arm/adaptive", []):
         adaptive = case.adaptive(variant)
         if adaptive is None:
@@ -182,18 +212,24 @@ def _trials(case) -> list:
         rows += [(f"adaptive ILC ({ADAPTIVE_VARIANTS[variant]}), joint {j + 1}", f"{r[0, j]:.4g}", f"{r[-1, j]:.4g}",
                   f"{100 * r[-1, j] / r[0, j]:.2f} %", f"{s[0, j]:.4g} -> {s[-1, j]:.4g}") for j in range(2)]
         series.update({f"adaptive {variant}, joint {j + 1}": r[:, j] for j in range(2)})
+    t = next(iter(runs.values())).payload
+    effects = ", ".join(filter(None, (t.get("quantization") and f"encoder {t['quantization']:g} deg",
+                                      t.get("voltage_limit") and f"DAC +-{t['voltage_limit']:g} V"))) or "ideal sensors"
+    saturated = "; ".join(f"{_NAMES[k]}: {100 * v.payload['arm']['saturated_last']:.1f} %" for k, v in runs.items()
+                          if v.payload["arm"].get("saturated_last") is not None)
+    K = np.asarray(t["arm"]["rms"]).shape[0]
     return [
         Paragraph(f"Robust ILC V_(k+1) = W1 (V_k + U_k) per joint with the exported controllers in the loop of the "
                   f"nonlinear arm (RK4 under the ZOH), tracking the circle of sec. 6.2 in joint space, {K} trials, "
-                  f"{effects}; beside it the adaptive ILC of ch. 6 on the same arm and circle.{saturated}"),
+                  f"{effects}; beside it the adaptive ILC of ch. 6 on the same arm and circle."
+                  + (f" Samples at a rail in the last trial: {saturated}." if saturated else "")),
         Table("Trials on the nonlinear arm: RMS error per joint (deg) and of the tool point (mm), first and last "
               "trial", ("run", "RMS trial 1", "RMS last trial", "last / first", "sup first -> last"), tuple(rows),
               key="arm-trials"),
         Figure("Arm: RMS joint error per trial, robust ILC with the exported controllers and adaptive ILC",
                Plot(iteration_figure, (series,), {"ylabel": "RMS error (deg)"}), key="fig-arm-rms"),
         Figure("Arm: Cartesian error of the tool point per trial, robust ILC",
-               Plot(iteration_figure, ({"RMS": tool_rms, "sup": tool_sup},), {"ylabel": "tool error (mm)"}),
-               key="fig-arm-tool"),
+               Plot(iteration_figure, (tool,), {"ylabel": "tool error (mm)"}), key="fig-arm-tool"),
     ]
 
 
@@ -207,7 +243,8 @@ def _study(case) -> list:
     worst = ratios.max(axis=0)
     return [Paragraph(
         f"Random arms: {ratios.shape[0]} arms (bar masses and inertias +-20 %, motor constants +-10 %, joint "
-        f"friction 0-0.05 N m s/rad, seed {s['seed']}), each with the same exported controllers and {s['iterations']} "
+        f"friction 0-0.05 N m s/rad, seed {s['seed']}), each with the same exported controllers of the "
+        f"{_NAMES.get(case.config.get('arm', {}).get('designs', ['decentralized'])[0], '')} design and {s['iterations']} "
         f"trials: {int(converged.sum())} of {ratios.shape[0]} ({100 * converged.mean():.1f} %) reach an RMS error of "
         f"at most {100 * s['threshold']:g} % of trial 1 on both joints; worst last/first ratio "
         f"{100 * worst[0]:.2f} % / {100 * worst[1]:.2f} %.")]

@@ -20,6 +20,7 @@ report reads it, and reads nothing else (it never recomputes results):
       arm/design/controller.json        the decentralized design (one design per joint)
       arm/export/export.json, export-joint<i>.*              coupled-loop checks, one export per joint
       arm/simulate/trials.json, arm/study/study.json         robust ILC on the nonlinear arm, random arms
+      arm/mimo-design/, arm/mimo-export/, arm/mimo-simulate/ the same for the MIMO design (mu-synthesis)
       report/                           the report stage's stamp
       report.html, report.pdf, report.json
 
@@ -57,6 +58,9 @@ _FILES = {
     "reference": ("reference", "models", "models.json", "reference"),
     "linearization": ("linearize", "linearization", "linearization.json", "model"),
     "arm-trials": ("simulate", "trials", "trials.json", "trials"),
+    "mimo-controller": ("mimo-design", "controller", "controller.json", "controller"),
+    "mimo-export": ("mimo-export", "export", "export.json", None),
+    "mimo-trials": ("mimo-simulate", "trials", "trials.json", "trials"),
     "arm-study": ("study", "study", "study.json", "trials"),
 }
 

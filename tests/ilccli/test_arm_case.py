@@ -1,11 +1,11 @@
 """The arm case (issue 14): `ilc run` on an [arm] table end to end, the subcommands' dispatch on
 multi-channel input, and the errors of inputs a multi-channel path cannot take.
 
-The run uses a tiny configuration (one order, one D-K iteration per joint, two trials, two
+The run uses a tiny configuration (one order, one D-K iteration per design, two trials, two
 random arms, no adaptive ILC): it checks the mechanism, the artifacts and the report section, not
-the arm's figures (benchmarks/bench_arm.py and the shipped case measure those). It takes about
-10-15 s on a loaded 2-core machine, most of it the two joints' designs and the report's figures:
-the only test that runs the whole arm path once.
+the arm's figures (benchmarks/bench_arm.py and the shipped case measure those). Both designs'
+D-K iterations (about 4-5 s of CPU each) and the report's figures are most of its time; it is the
+only test that runs the whole arm path, once (about 20 s of CPU).
 """
 
 from pathlib import Path
@@ -33,6 +33,7 @@ omega_check = "1e-2:785:60"
 iterations = 2
 arms = 2
 formats = "json,c"
+designs = ["decentralized", "mimo"]
 """
 
 
@@ -53,8 +54,9 @@ def _pipeline(out):
 def test_arm_run_writes_every_stage_and_the_report_section(arm_case):
     _, out = arm_case
     stages = _pipeline(out)
-    assert [n for n in stages if n.startswith("arm/")] == ["arm/identify", "arm/linearize", "arm/design",
-                                                          "arm/export", "arm/simulate", "arm/study"]
+    assert [n for n in stages if n.startswith("arm/")] == [
+        "arm/identify", "arm/linearize", "arm/design", "arm/export", "arm/simulate", "arm/mimo-design",
+        "arm/mimo-export", "arm/mimo-simulate", "arm/study"]
     plant = read_artifact(out / "arm/identify/plant.json", "plant").payload
     assert plant["mimo"] and plant["channels"] == 2 and plant["route"] == "direct"
     lin = read_artifact(out / "arm/linearize/linearization.json", "model")
@@ -67,9 +69,13 @@ def test_arm_run_writes_every_stage_and_the_report_section(arm_case):
     assert [j["file"] for j in export["joints"]] == ["export-joint1.json", "export-joint2.json"]
     for joint in (1, 2):   # the C of each joint, with its own identifiers
         assert f"arm_controller_joint{joint}_step" in (out / f"arm/export/export-joint{joint}.c").read_text()
-    trials = read_artifact(out / "arm/simulate/trials.json", "trials").payload["arm"]
-    rms = np.asarray(trials["rms"])
-    assert rms.shape == (2, 2) and np.all(rms[1] < rms[0])   # learning lowers both joints' error
+    mimo = read_artifact(out / "arm/mimo-export/export.json", "export").payload
+    assert mimo["structure"] == "mimo" and all(c["stable"] for c in mimo["checks"].values())
+    assert "arm_controller_step" in (out / "arm/mimo-export/export-mimo.c").read_text()   # one 2-in/2-out step
+    for stage in ("simulate", "mimo-simulate"):
+        trials = read_artifact(out / f"arm/{stage}/trials.json", "trials").payload["arm"]
+        rms = np.asarray(trials["rms"])
+        assert rms.shape == (2, 2) and np.all(rms[1] < rms[0])   # learning lowers both joints' error
     study = read_artifact(out / "arm/study/study.json", "trials").payload
     assert study["arms"] == 2 and 0 <= study["fraction"] <= 1
     section = next(s for s in read_artifact(out / "report.json").payload["sections"] if s["title"].startswith("The 2-DOF"))
@@ -113,6 +119,12 @@ def test_arm_design_refuses_what_the_decentralized_design_cannot_take(arm_case, 
     assert main(["design", str(out / "arm/identify/plant.json"), *option, "-o", str(tmp_path / "c.json")]) == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "c.json").exists()
+
+
+def test_structure_needs_a_multi_channel_plant(capsys, tmp_path):
+    assert main(["design", str(ilcdata.path("thesis-g2r.json")), "--structure", "mimo",
+                 "-o", str(tmp_path / "c.json")]) == 2
+    assert "'--structure' applies to a multi-channel plant" in capsys.readouterr().err
 
 
 def test_simulate_arms_needs_an_arm_export(capsys):
@@ -170,6 +182,8 @@ def test_single_channel_option_tables_hold_the_parsers_defaults(command, table):
     ('[arm]\nenabled = true\narms = -1', "'arm.arms' = -1"),
     ('[arm]\nenabled = true\nroute = "projection"', "'arm.route' = 'projection'"),
     ('[arm]\nenabled = true\nformats = "c"', "formats including \"json\""),
+    ('[arm]\nenabled = true\ndesigns = ["mimo", "mimo"]', "'arm.designs'"),
+    ('[arm]\nenabled = true\ndesigns = []', "'arm.designs'"),
 ])
 def test_arm_table_is_checked(tmp_path, text, message):
     path = tmp_path / "case.toml"
@@ -182,6 +196,7 @@ def test_shipped_arm_case_loads_with_the_defaults():
     config = load_config("arm")
     arm = config["arm"]
     assert arm["enabled"] and arm["arms"] == 200 and arm["iterations"] == 30 and arm["dt"] == 0.004
+    assert arm["designs"] == ["decentralized", "mimo"]
     assert Path(arm["estimation"]).is_file() and not config["links"]
     # the thesis case has no arm stages
     assert not load_config(None, weights=False)["arm"]["enabled"]
