@@ -174,6 +174,9 @@ def design(args, artifact, dt, omega, check) -> int:
     options = {"omega": omega, "omega_check": check, "max_iterations": args.max_iterations,
                "max_reduced_order": args.max_order, "reduce_rtol": args.reduce_rtol}
     if structure == "mimo":
+        # without --omega-check, robust.mimo_rilc's own grid: that of robust.coupled_mu, so its
+        # peak and the decentralized design's mu for the coupled plant are on one grid
+        options["omega_check"] = check if args.omega_check else None
         record, K = _mimo_design(inner_closed(G, P, dt), W1, W2, dt, options)
     else:
         record, K = _decentralized_design(payload, args.plant, inner, W1, W2, dt, options)

@@ -360,13 +360,15 @@ def _arm_design_stages(arm, structure, log) -> list[Stage]:
     """Design, export (the coupled loop checked with the identified plant and the linearization,
     as a link's export with its nominal and true plant) and trials of one design structure."""
     design, export, simulate = (f"{_ARM_PREFIX[structure]}{s}" for s in ("design", "export", "simulate"))
-    design_keys = ("w1", "w2", "dt", "max_iterations", "max_order", "omega_check")
+    design_keys = ("w1", "w2", "dt", "max_iterations", "omega_check")
+    max_order = arm["mimo_max_order" if structure == "mimo" else "max_order"]
     weights = {k: arm[k] for k in ("w1", "w2") if arm[k].endswith(".json")}
     return [
-        _command(f"arm/{design}", log, {**{k: arm[k] for k in design_keys}, "structure": structure}, ["arm/identify"],
+        _command(f"arm/{design}", log, {**{k: arm[k] for k in design_keys}, "structure": structure,
+                                        "max_order": max_order}, ["arm/identify"],
                  lambda c: [["design", _up(c, "identify", "plant"), "--structure", structure, "--w1", arm["w1"],
                              "--w2", arm["w2"], "--dt", arm["dt"], "--max-iterations", arm["max_iterations"],
-                             "--max-order", arm["max_order"],
+                             "--max-order", max_order,
                              *(["--omega-check", arm["omega_check"]] if arm["omega_check"] else []),
                              "-o", c.directory / "controller.json"]], {"controller": "controller.json"},
                  inputs=weights),

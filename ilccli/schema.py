@@ -320,6 +320,7 @@ def _arm(table, problem):
     _positive(table, "dt", prefix, problem)
     _at_least(table, "max_iterations", 1, prefix, problem)
     _at_least(table, "max_order", 1, prefix, problem)
+    _at_least(table, "mimo_max_order", 1, prefix, problem)
     if table["omega_check"]:
         from .options import frequency_grid
 

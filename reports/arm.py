@@ -140,9 +140,13 @@ def _design(case) -> list:
     rows = []
     for structure, (controller, _) in designs.items():
         c = controller.payload
-        rows.append((_NAMES[structure], ", ".join(map(str, c["orders"])),
+        full = c.get("full_order")
+        orders = ", ".join(map(str, c["orders"]))
+        if full is not None:
+            orders += f" (D-K: {full})" if c["orders"][0] != full else " (no reduction qualified)"
+        rows.append((_NAMES[structure], orders,
                      ", ".join(f"{p:.4f}" for p in c["peaks"]), f"{1e3 * c['dt']:g} ms"))
-    blocks.append(Table("Designs: controller order(s) (reduced) and the design's own peak(s)",
+    blocks.append(Table("Designs: controller order(s) as exported and the design's own peak(s)",
                         ("design", "controller order", "peak as designed", "sample time"), tuple(rows),
                         key="arm-design"))
     rows, curves = [], {}
