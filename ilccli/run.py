@@ -5,7 +5,12 @@ the configuration (:mod:`ilccli.configuration`) and writing into its stage direc
 in :mod:`reports.layout`), so ``ilc run`` is exactly the sequence of commands the docs walk
 through. Stages form a DAG (each names the stages it needs, :mod:`ilccli.pipeline`); a link's
 stages are ``<link>/identify`` ... ``<link>/simulate``, the case-level ones ``thesis/analyze``,
-``thesis/export`` (the thesis controller at 4 ms), ``thesis/reference`` and ``arm/adaptive``.
+``thesis/export`` (the thesis controller at 4 ms), ``thesis/reference`` and ``arm/adaptive``; an
+enabled ``[arm]`` table (the shipped ``arm`` case) adds the whole arm: ``arm/identify`` (the 2 x 2
+plant), ``arm/linearize``, ``arm/design`` (decentralized), ``arm/export`` (the coupled loop
+checked, one export per joint), ``arm/simulate`` (robust ILC on the nonlinear arm) and
+``arm/study`` (random arms), the same subcommands dispatching on multi-channel input
+(:mod:`ilccli.mimo`).
 A stage's printed summary goes to ``out/<case>/log.txt``; the console gets one line per stage
 (and the stages' own progress lines) unless ``--quiet``.
 
@@ -86,6 +91,8 @@ def build_stages(config: dict[str, Any], log) -> list[Stage]:
         stages.append(_thesis_reference())
     if config["adaptive"]["enabled"]:
         stages.append(_adaptive_stage(config, log))
+    if config["arm"]["enabled"]:
+        stages += arm_stages(config["arm"], log)
     return stages
 
 
@@ -313,6 +320,96 @@ def _adaptive_stage(config, log) -> Stage:
         lambda c: [["adaptive", "--iterations", ad["iterations"], "--seed", ad["seed"], *options[v],
                     "-o", c.directory / f"adaptive-{v}.json"] for v in ad["variants"]],
         {v: f"adaptive-{v}.json" for v in ad["variants"]})
+
+
+# ---- the arm (issue 14): arm/identify, linearize, design, export, simulate, study -------------
+
+# The arm's two joints: the export writes one controller per joint beside the case's export.json.
+ARM_JOINTS = 2
+
+
+def arm_stages(arm: dict[str, Any], log) -> list[Stage]:
+    """The arm's stages from an [arm] table: the same subcommands on multi-channel artifacts."""
+    records = {"estimation": arm["estimation"], "validation": arm["validation"]}
+    inputs = {**records, **{f"{k}-sidecar": str(sidecar_path(p)) for k, p in records.items()
+                            if sidecar_path(p).is_file()}}
+    identify = _command(
+        "arm/identify", log, {k: arm[k] for k in ("orders", "route", "integrators")}, [],
+        lambda c: [["identify", records["estimation"], "--validate", records["validation"], "--orders", arm["orders"],
+                    "--route", arm["route"], "--integrators", arm["integrators"], "-o", c.directory / "plant.json"]],
+        {"plant": "plant.json"}, inputs=inputs)
+    stages = [identify, _arm_linearize()]
+    for structure in arm["designs"]:
+        stages += _arm_design_stages(arm, structure, log)
+    if arm["arms"]:   # the random arms with the first design's export
+        export = f"{_ARM_PREFIX[arm['designs'][0]]}export"
+        stages.append(_command(
+            "arm/study", log, {**{k: arm[k] for k in ("iterations", "quantization", "saturation", "arms", "seed")},
+                               "design": arm["designs"][0]},
+            [f"arm/{export}"], lambda c: [["simulate", _up(c, export, "export"), *_arm_trials(arm), "--arms",
+                                           arm["arms"], "--seed", arm["seed"], "-o", c.directory / "study.json"]],
+            {"study": "study.json"}))
+    return stages
+
+
+# The stage names of each design: arm/design, arm/export, arm/simulate and arm/mimo-design, ...
+_ARM_PREFIX = {"decentralized": "", "mimo": "mimo-"}
+
+
+def _arm_design_stages(arm, structure, log) -> list[Stage]:
+    """Design, export (the coupled loop checked with the identified plant and the linearization,
+    as a link's export with its nominal and true plant) and trials of one design structure."""
+    design, export, simulate = (f"{_ARM_PREFIX[structure]}{s}" for s in ("design", "export", "simulate"))
+    design_keys = ("w1", "w2", "dt", "max_iterations", "omega_check")
+    max_order = arm["mimo_max_order" if structure == "mimo" else "max_order"]
+    weights = {k: arm[k] for k in ("w1", "w2") if arm[k].endswith(".json")}
+    return [
+        _command(f"arm/{design}", log, {**{k: arm[k] for k in design_keys}, "structure": structure,
+                                        "max_order": max_order}, ["arm/identify"],
+                 lambda c: [["design", _up(c, "identify", "plant"), "--structure", structure, "--w1", arm["w1"],
+                             "--w2", arm["w2"], "--dt", arm["dt"], "--max-iterations", arm["max_iterations"],
+                             "--max-order", max_order,
+                             *(["--omega-check", arm["omega_check"]] if arm["omega_check"] else []),
+                             "-o", c.directory / "controller.json"]], {"controller": "controller.json"},
+                 inputs=weights),
+        _command(f"arm/{export}", log, {k: arm[k] for k in ("formats", "name")}, [f"arm/{design}", "arm/linearize"],
+                 lambda c: [["export", _up(c, design, "controller"), "--truth", _up(c, "linearize", "linearization"),
+                             "--format", arm["formats"], "--name", arm["name"], "-o", c.directory / "export"]],
+                 arm_export_files(arm["formats"], structure)),
+        _command(f"arm/{simulate}", log, {k: arm[k] for k in ("iterations", "quantization", "saturation")},
+                 [f"arm/{export}"], lambda c: [["simulate", _up(c, export, "export"), *_arm_trials(arm),
+                                                "-o", c.directory / "trials.json"]], {"trials": "trials.json"}),
+    ]
+
+
+def _arm_trials(arm) -> list:
+    effects = [item for option, key in (("--quantization", "quantization"), ("--saturation", "saturation"))
+               if arm[key] for item in (option, arm[key])]
+    return ["--iterations", arm["iterations"], *effects]
+
+
+def arm_export_files(formats: str, structure: str = "decentralized") -> dict[str, str]:
+    """The files `ilc export` writes for the arm: export.json and each joint's export-joint<i>.*
+    (the MIMO design: export-mimo.*)."""
+    files = {"export": "export.json"}
+    if structure == "mimo":
+        return {**files, **{f"mimo-{key}": file.replace("export", "export-mimo")
+                            for key, file in export_files(formats).items()}}
+    for joint in range(1, ARM_JOINTS + 1):
+        files.update({f"joint{joint}-{key}": file.replace("export", f"export-joint{joint}")
+                      for key, file in export_files(formats).items()})
+    return files
+
+
+def _arm_linearize() -> Stage:
+    """The arm linearized about the circle's mid-point beside the identified plant (ilccli.mimo)."""
+    def action(context: StageContext):
+        from .mimo import write_linearization
+
+        path = write_linearization(context.upstream["arm/identify"]["plant"], context.directory / "linearization.json")
+        return {"linearization": path}
+
+    return Stage("arm/linearize", action, needs=("arm/identify",))
 
 
 def _report_stage(runs, config, jobs=None) -> Stage:
