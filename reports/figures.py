@@ -100,7 +100,7 @@ def cover_figure(omega: np.ndarray, relative: np.ndarray, curves: Mapping[str, n
                  ylabel: str, title: str = "") -> Figure:
     """A set of curves drawn alike under one legend entry (e.g. |G_i/Gn - 1| of an uncertainty set,
     columns of ``relative``), and labelled curves over them (the weights), on log-log axes."""
-    figure = Figure(figsize=_SIZE, layout="constrained")
+    figure = Figure(figsize=_SIZE)
     ax = figure.subplots()
     relative = np.asarray(relative)
     for k in range(relative.shape[1]):

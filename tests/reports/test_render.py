@@ -111,6 +111,34 @@ def test_each_figure_is_drawn_once_for_both_formats(monkeypatch):
         assert "<text" not in drawing.svg   # text as paths: no font needed to show it
 
 
+def test_one_pass_writes_what_savefig_writes_in_each_format():
+    import io
+
+    import matplotlib
+    from pypdf import PdfReader
+
+    from reports.figures import cover_figure
+    from reports.render import _RC, _inline_svg, render_figure
+
+    w = np.logspace(-1, 3, 60)
+    plot = Plot(cover_figure, (w, np.abs(np.sin(np.outer(w, [1.0, 2.0]))) + 1e-3, {"W2": w / (w + 10)}),
+                {"label": "|G_i/Gn - 1|", "ylabel": "relative error", "title": "cover"})
+    drawing = render_figure(plot, "fig-c")
+    figure = plot.draw()
+    assert figure.get_layout_engine() is None   # so the one-pass path is the one taken
+    with matplotlib.rc_context({**_RC, "svg.hashsalt": "fig-c"}):
+        text, data = io.StringIO(), io.BytesIO()
+        figure.savefig(text, format="svg", metadata={"Date": None})
+        figure.savefig(data, format="pdf", metadata={"CreationDate": None})
+    assert drawing.svg == _inline_svg(text.getvalue(), "fig-c")   # the SVG renderer sees the same calls
+    # the PDF: same page, same text (placed with the SVG's glyph metrics: positions may move a
+    # fraction of a point, the words may not)
+    ours, theirs = PdfReader(io.BytesIO(drawing.pdf)), PdfReader(io.BytesIO(data.getvalue()))
+    assert len(ours.pages) == len(theirs.pages) == 1
+    assert [float(v) for v in ours.pages[0].mediabox] == [float(v) for v in theirs.pages[0].mediabox]
+    assert ours.pages[0].extract_text().split() == theirs.pages[0].extract_text().split()
+
+
 def test_a_pool_of_processes_draws_the_same_figures(document, drawings):
     # the fixture drew them in a pool (jobs default to the cores); this process draws them alone
     serial = render_figures(document, jobs=1)
