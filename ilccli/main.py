@@ -56,6 +56,24 @@ __all__ = ["main", "COMMANDS"]
 # Order is the order of the pipeline; it is also the order of `ilc --help`.
 COMMANDS: tuple[str, ...] = ("identify", "reduce", "analyze", "design", "export", "simulate", "adaptive", "report", "run", "study", "config", "init")
 
+# Each subcommand's line in `ilc --help`, as its module registers it (a test keeps the two
+# equal): the modules import the toolkit (sysid, robust, ilc: two thirds of a start), so the
+# command lists the others from here and imports only the one that runs.
+SUMMARIES: dict[str, str] = {
+    "identify": "identify the plant from closed-loop records (thesis ch. 4)",
+    "reduce": "reduce the plant to the nominal model Gn by balanced SPA (thesis sec. 4.3.1)",
+    "analyze": "robust performance || |W1 S| + |W2 T| ||_inf and mu of M1 (thesis sec. 5.3-5.6)",
+    "design": "robust ILC controller by mu-synthesis (D-K iteration) and BSPA reduction (ch. 5)",
+    "export": "the controller at the rig's sample time, checked in its digital loop, as JSON, .mat and C",
+    "simulate": "robust ILC trials of a controller (fig. 5.2), optionally Monte Carlo over Delta",
+    "adaptive": "adaptive ILC on the 2-DOF manipulator (ch. 6)",
+    "report": "rebuild the HTML and PDF report of a case directory from its artifacts",
+    "run": "the whole pipeline: identify, reduce, design, analyze, export, simulate, adaptive, report",
+    "study": "a grid or random sample of weights, Delta and noise (or a Monte Carlo run) on a Dask cluster",
+    "config": "print the documented configuration keys or a bundled case, or check a file",
+    "init": "write a commented starter configuration (and, with --example, records to try it on)",
+}
+
 EXIT_OK = 0
 EXIT_BUG = 1
 EXIT_ERROR = 2
@@ -86,7 +104,9 @@ class _Terminated(BaseException):
     """SIGTERM, raised in the main thread so atomic writers remove their temporaries."""
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The ``ilc`` parser: every subcommand's own parser, or, given the ``argv`` to parse, only
+    that of the subcommand it names (the others listed by :data:`SUMMARIES`)."""
     parser = argparse.ArgumentParser(
         prog="ilc",
         description="Identify a plant from closed-loop data, design a robust ILC controller, "
@@ -100,13 +120,29 @@ def build_parser() -> argparse.ArgumentParser:
                         help="wait up to SECONDS for a case directory another `ilc run` is using (default: "
                         "exit at once with exit code 4)")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    wanted = COMMANDS if argv is None else _named_command(argv)
     for name in COMMANDS:
-        importlib.import_module(f"ilccli.{name}").register(subparsers)
+        if name in wanted:
+            importlib.import_module(f"ilccli.{name}").register(subparsers)
+        else:
+            subparsers.add_parser(name, help=SUMMARIES[name])
     return parser
 
 
+def _named_command(argv: list[str]) -> tuple[str, ...]:
+    """The subcommand ``argv`` names (its first word that is not an option or --wait's value)."""
+    words = iter(argv)
+    for word in words:
+        if word == "--wait":
+            next(words, None)
+        elif not word.startswith("-"):
+            return (word,) if word in COMMANDS else ()
+    return ()
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     set_quiet(args.quiet)
     set_wait(args.wait)

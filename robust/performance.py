@@ -27,7 +27,7 @@ from .mussv import MussvResult, mussv
 from .stability import check_stabilizing
 from .weights import check_weight
 
-__all__ = ["RobustPerformance", "robust_performance"]
+__all__ = ["RobustPerformance", "robust_performance", "robust_performance_peak"]
 
 _M1_BLOCKS = [[1, 1], [1, 1]]
 
@@ -156,15 +156,7 @@ def robust_performance(C, Gn, W1, W2, omega, filter=None) -> RobustPerformance:
         If a system is not SISO, a weight is improper or unstable, the grid is unusable, or
         the controller does not stabilize the loop (closed-loop poles named).
     """
-    C, Gn = check_siso(C, "C"), check_siso(Gn, "Gn")
-    W1, W2 = check_weight(W1, "W1"), check_weight(W2, "W2")
-    if filter is not None:
-        filter = check_weight(filter, "filter")
-    common_dt(Gn=Gn, C=C, W1=W1, W2=W2, filter=filter)
-    omega = _check_grid(omega)
-    loop_poles = check_stabilizing(C, Gn, filter, name="C")
-    parts = [C, Gn] + ([filter] if filter is not None else [])
-    evaluate = _evaluator(parts, W1, W2)
+    W1, W2, omega, loop_poles, evaluate = _checked_loop(C, Gn, W1, W2, omega, filter)
     direct, nominal, stability, S, T = evaluate(omega)
     mu = mussv(_m1(S, T, freqresp(W1, omega)[:, 0, 0], freqresp(W2, omega)[:, 0, 0]), _M1_BLOCKS, omega)
     peak, peak_frequency = _refine_peak(lambda w: evaluate(np.atleast_1d(w))[0][0], omega, direct)
@@ -174,6 +166,28 @@ def robust_performance(C, Gn, W1, W2, omega, filter=None) -> RobustPerformance:
         violations=_violations(lambda w: evaluate(np.atleast_1d(w))[0][0] - 1.0, omega, direct),
         closed_loop_poles=loop_poles, filtered=filter is not None,
     )
+
+
+def robust_performance_peak(C, Gn, W1, W2, omega, filter=None) -> tuple[float, float]:
+    """The peak of (5.1) and its frequency, as :func:`robust_performance` finds them (same checks,
+    same refinement, same numbers), without the mu cross-check: for callers that compare peaks
+    of many candidates (the reduction's orders) and need the full result of one."""
+    _, _, omega, _, evaluate = _checked_loop(C, Gn, W1, W2, omega, filter)
+    direct = evaluate(omega)[0]
+    return _refine_peak(lambda w: evaluate(np.atleast_1d(w))[0][0], omega, direct)
+
+
+def _checked_loop(C, Gn, W1, W2, omega, filter):
+    """Inputs checked, the loop's stability checked (its poles), and the evaluator of (5.1)."""
+    C, Gn = check_siso(C, "C"), check_siso(Gn, "Gn")
+    W1, W2 = check_weight(W1, "W1"), check_weight(W2, "W2")
+    if filter is not None:
+        filter = check_weight(filter, "filter")
+    common_dt(Gn=Gn, C=C, W1=W1, W2=W2, filter=filter)
+    omega = _check_grid(omega)
+    loop_poles = check_stabilizing(C, Gn, filter, name="C")
+    parts = [C, Gn] + ([filter] if filter is not None else [])
+    return W1, W2, omega, loop_poles, _evaluator(parts, W1, W2)
 
 
 def _check_grid(omega) -> np.ndarray:

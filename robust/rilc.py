@@ -43,7 +43,7 @@ from ilcbase.progress import get_logger
 from .bilinear import tustin, w_plane, z_frequency
 from .coprime import coprime_factors
 from .dksyn import MusynResult, musyn
-from .performance import RobustPerformance, robust_performance
+from .performance import RobustPerformance, robust_performance, robust_performance_peak
 from .reduce import balanced_reduction
 from .sampled import zoh
 from .weights import check_weight
@@ -434,17 +434,21 @@ def _check_reduction(max_reduced_order, reduce_rtol) -> None:
 
 
 def _reduce(full, Gn, W1, W2, F, omega_check, full_peak, max_order, rtol):
-    """BSPA of the full controller, lowest order first; the first order within ``rtol`` wins."""
+    """BSPA of the full controller, lowest order first; the first order within ``rtol`` wins.
+
+    An order is judged by its peak alone; only the winner gets the full analysis (with the mu
+    cross-check on the check grid, most of an analysis's time), which gives the same peak.
+    """
     tried, chosen = [], None
     for order in range(1, min(max_order, full.nstates - 1) + 1):
         reduction = balanced_reduction(full, order, "spa")
         try:
-            perf = robust_performance(reduction.system, Gn, W1, W2, omega_check, filter=F)
+            peak, frequency = robust_performance_peak(reduction.system, Gn, W1, W2, omega_check, filter=F)
         except ModelError:
             tried.append(ReducedController(order, False, None, None, reduction.error))
             continue
-        tried.append(ReducedController(order, True, perf.peak, perf.peak_frequency, reduction.error))
-        if perf.peak <= full_peak * (1.0 + rtol):
-            chosen = (reduction.system, perf)
+        tried.append(ReducedController(order, True, peak, frequency, reduction.error))
+        if peak <= full_peak * (1.0 + rtol):
+            chosen = (reduction.system, robust_performance(reduction.system, Gn, W1, W2, omega_check, filter=F))
             break
     return tried, chosen

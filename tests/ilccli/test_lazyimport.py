@@ -47,3 +47,30 @@ def test_a_deferred_library_loads_when_used():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["5.0", "-1.0"]
+
+
+def test_help_lists_every_subcommand_without_importing_the_toolkit():
+    code = ("import sys\nfrom ilccli.main import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+            "print(sorted(m for m in ('sysid', 'robust', 'ilc', 'reports') if m in sys.modules), file=sys.stderr)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    from ilccli.main import COMMANDS, SUMMARIES
+
+    assert done.stderr.strip().splitlines()[-1] == "[]"
+    for name in COMMANDS:
+        assert name in done.stdout and SUMMARIES[name].split()[0] in done.stdout
+
+
+def test_the_listed_summaries_are_the_ones_the_subcommands_register():
+    import argparse
+    import importlib
+
+    from ilccli.main import COMMANDS, SUMMARIES, build_parser
+
+    subparsers = argparse.ArgumentParser().add_subparsers()
+    for name in COMMANDS:
+        importlib.import_module(f"ilccli.{name}").register(subparsers)
+    assert {a.dest: a.help for a in subparsers._choices_actions} == SUMMARIES
+    # the subcommand named is registered in full, whatever comes before it
+    args = build_parser(["--wait", "2", "design", "g.json", "-o", "k.json"]).parse_args(
+        ["--wait", "2", "design", "g.json", "-o", "k.json"])
+    assert args.command == "design" and args.wait == 2.0 and callable(args.handler)

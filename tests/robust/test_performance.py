@@ -74,3 +74,17 @@ def test_bad_input():
         robust_performance(C, GN, W1, W2, [1.0, np.nan, 3.0])
     with pytest.raises(ModelError, match="sample time"):
         robust_performance(C, control.tf([1.0], [1.0, -0.5], 0.01), W1, W2, grid)
+
+
+def test_the_peak_alone_is_the_full_analysis_peak():
+    # same checks and the same refinement on the same grid: the same numbers, bit for bit
+    from robust.performance import robust_performance_peak
+
+    Gn = control.tf([2.0], [0.05, 1.0, 0.0])
+    C = control.tf([0.8, 1.0], [0.01, 1.0])
+    W1, W2 = control.tf([1.0], [0.09, 1.0]), control.tf([0.01, 0.5], [0.005, 1.0])
+    omega = np.logspace(-2, 3, 200)
+    full = robust_performance(C, Gn, W1, W2, omega)
+    assert robust_performance_peak(C, Gn, W1, W2, omega) == (full.peak, full.peak_frequency)
+    with pytest.raises(ModelError, match="stabiliz"):
+        robust_performance_peak(-C, Gn, W1, W2, omega)
