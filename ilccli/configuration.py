@@ -244,6 +244,17 @@ def _record_dt(link: dict[str, Any]) -> None:
     """A link without ``dt`` gets its estimation record's sample time (sidecar or t column)."""
     if "dt" in link or not link["estimation"] or not Path(link["estimation"]).is_file():
         return
+    sidecar = Path(link["estimation"]).with_suffix(".json")
+    if Path(link["estimation"]).suffix.lower() == ".csv" and sidecar.is_file():
+        # a CSV record's dt is its sidecar's when it states one (sysid.read_record's rule):
+        # read that, not the whole record (which the identify stage reads and checks)
+        try:
+            dt = json.loads(sidecar.read_text(encoding="utf-8")).get("dt")
+        except (ValueError, AttributeError, OSError):
+            dt = None
+        if isinstance(dt, (int, float)) and not isinstance(dt, bool) and 0 < dt < float("inf"):
+            link["dt"] = float(dt)
+            return
     from sysid import read_record
 
     variables = dict(item.split("=", 1) for item in link["variables"].split(",") if "=" in item)

@@ -18,7 +18,6 @@ import numpy as np
 
 from ilcbase.artifacts import read_system
 from ilcbase.errors import ConfigError
-from robust import parse_weight
 
 __all__ = ["SYSTEM_KINDS", "WEIGHT_KINDS", "system_file", "weight", "low_pass", "frequency_grid", "count", "renamed"]
 
@@ -39,6 +38,8 @@ def weight(spec: str, option: str, inputs: dict | None = None):
     """A weight: a model file (``.json``), a W1 preset, ``tau=..,r0=..,rinf=..`` (5.10) or TF text."""
     if spec.endswith(".json"):
         return system_file(spec, option, inputs, WEIGHT_KINDS)
+    from robust import parse_weight   # here: the options of a cached run need not load robust
+
     return parse_weight(spec, name=option)
 
 

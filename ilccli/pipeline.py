@@ -11,21 +11,24 @@ their stamps intact; artifacts are written atomically, so no partial file exists
 run resumes at the first stage without a valid stamp. A stamp records the hash of each output
 and of its ``.npz`` (a flipped byte in either reruns the stage).
 
-One run at a time per case directory: :func:`run_pipeline` holds the directory's lock
-(:func:`ilcbase.locks.case_lock`, reentrant, so a caller may hold it around more than one
-call) and first removes the temporaries of dead writers in the case and stage directories.
-A failing stage's traceback goes to the log (the ``ilc.pipeline`` logger, marked
-``console=False`` so the command line's console handler drops it); the caller reports the
-error in one line.
+A cached rerun need not read every output again (~80 MB for the thesis case): once a check has
+found a file's hash right, the stamp also records the file's identity as the file system sees
+it (size, inode, modification and change times in ns), and later checks compare that instead.
+Only a file last written at least :data:`_SETTLED` seconds before the check gets an identity,
+so that a write after it shows in the times even where the file system keeps them coarsely (a
+write within one tick of the previous one could keep them); a change time cannot be set back
+(``os.utime`` sets it to now), and a copied or moved case directory falls back to the hash.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.util
 import json
 import os
 import logging
+import stat
 import time
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -94,8 +97,10 @@ class StageRun:
                 "outputs": {k: str(v) for k, v in self.outputs.items()}}
 
 
+@functools.cache
 def code_fingerprint() -> str:
-    """SHA-256 over the toolkit's Python sources, so editing the code invalidates the cache."""
+    """SHA-256 over the toolkit's Python sources, so editing the code invalidates the cache
+    (read once per process: a run asks for it for the stages, the checks' mark and the report)."""
     digest = hashlib.sha256(metadata.version("ilc-toolkit").encode())
     for package in _PACKAGES:
         # located, not imported: a cached run need not load the stages' code
@@ -193,6 +198,34 @@ def _stamp_entry(path: Path, directory: Path) -> dict[str, Any]:
     return entry
 
 
+# Seconds since a file's last write after which its identity may stand for its hash (coarse
+# file system clocks tick in up to 2 s, FAT's).
+_SETTLED = 2.0
+
+
+def _identity(info: os.stat_result) -> list[int]:
+    """Size, inode, modification and change time (ns) of a file: equal while nothing writes it."""
+    return [info.st_size, info.st_ino, info.st_mtime_ns, info.st_ctime_ns]
+
+
+def _unchanged(path: Path, part: dict[str, Any]) -> bool:
+    """Whether ``path`` holds what the stamp's ``part`` recorded: the same identity, or else the
+    same hash (then ``part`` gets the identity, once the file has settled)."""
+    try:
+        info = path.stat()
+    except OSError:
+        return False
+    if not stat.S_ISREG(info.st_mode):
+        return False
+    if part.get("identity") == _identity(info):
+        return True
+    if sha256_file(path) != part["sha256"]:
+        return False
+    settled = time.time_ns() - max(info.st_mtime_ns, info.st_ctime_ns) >= _SETTLED * 1e9
+    part["identity"] = _identity(info) if settled else None
+    return True
+
+
 def _stage_key(stage: Stage, keys: Mapping[str, str], fingerprint: str) -> str:
     record = {
         "stage": stage.name,
@@ -212,14 +245,16 @@ def _valid_stamp(directory: Path, key: str) -> dict[str, Path] | None:
         return None
     if stamp.get("key") != key:
         return None
-    files = {}
+    files, before = {}, json.dumps(stamp, sort_keys=True)
     try:
         for name, entry in stamp["outputs"].items():
             for part in [entry, *entry["companions"]]:
-                path = directory / part["path"]
-                if not path.is_file() or sha256_file(path) != part["sha256"]:
+                if not _unchanged(directory / part["path"], part):
                     return None
             files[name] = directory / entry["path"]
     except (KeyError, TypeError, AttributeError):
         return None   # a stamp of an earlier version or a damaged one: rerun
+    if json.dumps(stamp, sort_keys=True) != before:   # identities learned: the next check reads less
+        with atomic_write(directory / ".stamp.json") as handle:
+            json.dump(stamp, handle, indent=1)
     return files

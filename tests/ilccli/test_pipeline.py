@@ -150,3 +150,34 @@ def test_a_case_directory_in_use_is_refused_and_stale_temporaries_are_removed(tm
         holder.wait()
     run_pipeline([Stage("a", _array_writer(calls))], tmp_path, fingerprint="x", announce=lambda s: None)
     assert calls == ["a"] and not stale.exists()
+
+
+def test_a_settled_output_is_checked_by_its_identity_and_a_write_still_reruns(tmp_path, monkeypatch):
+    import ilccli.pipeline as pipeline
+
+    calls = []
+    stages = [Stage("a", _array_writer(calls))]
+    run_pipeline(stages, tmp_path, fingerprint="x", announce=lambda s: None)
+    stamp = tmp_path / "a" / ".stamp.json"
+    assert all("identity" not in e for e in json.loads(stamp.read_text())["outputs"].values())
+    # as if the check came seconds after the write: times set back (the change time cannot be,
+    # so the settling rule is relaxed), so the write below moves the modification time on any
+    # file system clock, however coarse
+    old = time.time() - 10
+    for path in (tmp_path / "a").glob("out.*"):
+        os.utime(path, (old, old))
+    monkeypatch.setattr(pipeline, "_SETTLED", 0.0)
+    run_pipeline(stages, tmp_path, fingerprint="x", announce=lambda s: None)   # hashes, learns identities
+    entry = json.loads(stamp.read_text())["outputs"]["out"]
+    assert entry["identity"] and entry["companions"][0]["identity"]
+    hashed = []
+    monkeypatch.setattr(pipeline, "sha256_file", lambda p: hashed.append(p) or "")
+    runs = run_pipeline(stages, tmp_path, fingerprint="x", announce=lambda s: None)
+    assert runs[0].status == "cached" and hashed == []   # nothing read again
+    monkeypatch.undo()
+    npz = tmp_path / "a" / "out.npz"
+    data = bytearray(npz.read_bytes())
+    data[-10] ^= 0x01
+    npz.write_bytes(bytes(data))   # same size; its change time moves
+    runs = run_pipeline(stages, tmp_path, fingerprint="x", announce=lambda s: None)
+    assert calls == ["a", "a"] and runs[0].status == "ran"
