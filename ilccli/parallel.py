@@ -17,8 +17,8 @@ analysis, export and simulation only on its design. :func:`run_stages` keeps eve
 
 A stage is ready when every stage it needs has finished; ready stages start in pipeline order.
 Workers are forked (the stages' actions are closures over the run's configuration, which a
-fork inherits and pickling could not carry); where fork is not available the stages run here,
-one after the other. The first failure in pipeline order is raised once running stages have
+fork inherits and pickling could not carry), after python-control is loaded here once; where
+fork is not available the stages run here, one after the other. The first failure in pipeline order is raised once running stages have
 finished (their artifacts are kept); stages not started are not started.
 """
 
@@ -111,6 +111,7 @@ class _Schedule:
             self.log.flush()   # the workers inherit the file; nothing of ours may be in its buffer
         _WORK.update(stages={s.name: s for s in self.stages}, out_dir=self.out_dir, keys=self.keys,
                      log=self.log)
+        _preload()
         running: dict = {}
         context = multiprocessing.get_context("fork")
         try:
@@ -170,6 +171,15 @@ class _Schedule:
             else:
                 return
             self.printed += 1
+
+
+def _preload() -> None:
+    """Load python-control (scipy.signal and matplotlib behind it) here, once, before the workers
+    fork: they inherit it, where each would import it again (the CLI defers it), 1-3 s of CPU
+    per worker; every stage that runs needs it."""
+    import control
+
+    getattr(control, "ss")   # a deferred module loads on its first attribute
 
 
 def _stop_workers(pool: ProcessPoolExecutor, exc: BaseException) -> None:
