@@ -58,16 +58,17 @@ class UpperBound:
     iterations: np.ndarray   # Newton iterations per frequency
 
 
-def mu_upper(M: np.ndarray, structure: BlockStructure, rtol: float = 1e-9, max_iter: int = 300) -> UpperBound:
-    """Optimal D-scaled upper bound of mu for frequency data M of shape (n, p, q); see the module docstring."""
+def mu_upper(M: np.ndarray, structure: BlockStructure, rtol: float = 1e-9, max_iter: int = 300, *,
+             rank_one_start: bool = False) -> UpperBound:
+    """Optimal D-scaled upper bound of mu for frequency data M of shape (n, p, q); see the module
+    docstring. ``rank_one_start``: start where M is rank one at the closed-form optimum
+    (:func:`_start`) instead of the identity."""
     n, p, q = M.shape
     L, R = _directions(structure, p, q)
-    Dl = np.broadcast_to(np.eye(p, dtype=complex), (n, p, p)).copy()
-    Dr = np.broadcast_to(np.eye(q, dtype=complex), (n, q, q)).copy()
-    Drinv = Dr.copy()
+    Dl, Dr, Drinv = _start(M, structure, rank_one_start)
     iterations = np.zeros(n, dtype=int)
     dual = np.zeros(n)
-    g0 = np.linalg.norm(M, ord=2, axis=(1, 2)) ** 2
+    g0 = np.linalg.norm(Dl @ M @ Drinv, ord=2, axis=(1, 2)) ** 2
     t = np.zeros(n)
     # Smoothing error log(p)/t well below rtol: past this, the path of smoothed minimizers is
     # followed to the requested accuracy even where the dual certificate is not tight.
@@ -87,6 +88,41 @@ def mu_upper(M: np.ndarray, structure: BlockStructure, rtol: float = 1e-9, max_i
         stop = converged | (t[active] > t_final) | (iterations[active] >= max_iter)
         active = active[~stop]
     return _finish(M, Dl, Dr, Drinv, dual, iterations, structure)
+
+
+# M counts as rank one where its second singular value is below this fraction of its first.
+_RANK_ONE = 1e-12
+
+
+def _start(M: np.ndarray, structure: BlockStructure, rank_one: bool):
+    """Starting scalings (D_l, D_r, D_r^-1): the identity, or (``rank_one``) where M is
+    numerically rank one and every block is full, the optimum, known in closed form.
+
+    For M = u v^H and D = d_i I on block i, sigma_max(D_l M D_r^-1) = ||D_l u|| ||D_r^-1 v||
+    >= sum_i ||u_i|| ||v_i|| (Cauchy-Schwarz), with equality at d_i^2 = ||v_i|| / ||u_i||
+    (u_i: the rows of block i, v_i: its columns); that bound is mu itself, as for any rank-one
+    M. (5.5)'s M1 is rank one at every frequency: started there, the iteration only has to
+    certify it (one Newton step instead of up to 13 on a 3,000-point grid). Not the default:
+    the D-K iteration's N is rank one too, and there the other start, giving the same bound to
+    ``rtol``, moved the thesis link 1 design's mu by 9e-4 relative (a nonconvex iteration).
+    """
+    n, p, q = M.shape
+    Dl = np.broadcast_to(np.eye(p, dtype=complex), (n, p, p)).copy()
+    Dr = np.broadcast_to(np.eye(q, dtype=complex), (n, q, q)).copy()
+    if not rank_one or any(block.repeated for block in structure.blocks) or len(structure.blocks) < 2:
+        return Dl, Dr, Dr.copy()
+    U, sv, Vh = np.linalg.svd(M)
+    u, v = U[:, :, 0], np.conj(Vh[:, 0, :])
+    row = np.stack([np.linalg.norm(u[:, rs], axis=1) for rs in structure.row_slices], axis=1)
+    col = np.stack([np.linalg.norm(v[:, cs], axis=1) for cs in structure.col_slices], axis=1)
+    ok = (sv[:, 1] <= _RANK_ONE * sv[:, 0]) & np.all(row > 0, axis=1) & np.all(col > 0, axis=1)
+    d = np.sqrt(np.where(ok[:, None], col, 1.0) / np.where(ok[:, None], row, 1.0))
+    d = d / d[:, -1:]   # the last block's scaling is the fixed one
+    for k, (rs, cs) in enumerate(zip(structure.row_slices, structure.col_slices)):
+        Dl[:, rs, rs] *= d[:, k, None, None]
+        Dr[:, cs, cs] *= d[:, k, None, None]
+    Drinv = np.linalg.inv(Dr)
+    return Dl, Dr, Drinv
 
 
 @dataclass

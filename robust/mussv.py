@@ -208,6 +208,16 @@ def mussv(M, blocks, omega=None, *, rtol: float = 1e-9) -> MussvResult:
 structured_singular_value = mussv
 
 
+def _mussv_rank_one(M: np.ndarray, blocks, omega) -> MussvResult:
+    """:func:`mussv` of frequency data built rank one (robust performance's M1, (5.5)), its
+    D-scaling started at the closed-form optimum (:func:`robust.mu_upper._start`); the same
+    bounds to ``rtol``, in one Newton step."""
+    data, omega = _frequency_data(M, omega)
+    structure = block_structure(blocks)
+    structure.check_matrix_shape(data.shape)
+    return _compute(data, structure, omega, 1e-9, rank_one_start=True)
+
+
 def _frequency_data(M, omega) -> tuple[np.ndarray, np.ndarray | None]:
     if isinstance(M, control.FrequencyResponseData):
         response = M.frdata if hasattr(M, "frdata") else M.fresp
@@ -242,8 +252,9 @@ def _frequency_data(M, omega) -> tuple[np.ndarray, np.ndarray | None]:
     return data, omega
 
 
-def _compute(M: np.ndarray, structure: BlockStructure, omega, rtol: float) -> MussvResult:
-    upper = mu_upper(M, structure, rtol=rtol)
+def _compute(M: np.ndarray, structure: BlockStructure, omega, rtol: float,
+             rank_one_start: bool = False) -> MussvResult:
+    upper = mu_upper(M, structure, rtol=rtol, rank_one_start=rank_one_start)
     dscales = _block_scalings(structure, upper.Dl)
     Dl, Dr = _scaling_matrices(structure, dscales)
     value = np.linalg.norm(Dl @ M @ np.linalg.inv(Dr), ord=2, axis=(1, 2))

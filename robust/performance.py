@@ -23,7 +23,7 @@ from ilcbase.errors import ModelError
 from ilcbase.lti import check_siso, freqresp
 
 from ._timebase import common_dt
-from .mussv import MussvResult, mussv
+from .mussv import MussvResult, _mussv_rank_one
 from .stability import check_stabilizing
 from .weights import check_weight
 
@@ -158,7 +158,7 @@ def robust_performance(C, Gn, W1, W2, omega, filter=None) -> RobustPerformance:
     """
     W1, W2, omega, loop_poles, evaluate = _checked_loop(C, Gn, W1, W2, omega, filter)
     direct, nominal, stability, S, T = evaluate(omega)
-    mu = mussv(_m1(S, T, freqresp(W1, omega)[:, 0, 0], freqresp(W2, omega)[:, 0, 0]), _M1_BLOCKS, omega)
+    mu = _mussv_rank_one(_m1(S, T, freqresp(W1, omega)[:, 0, 0], freqresp(W2, omega)[:, 0, 0]), _M1_BLOCKS, omega)
     peak, peak_frequency = _refine_peak(lambda w: evaluate(np.atleast_1d(w))[0][0], omega, direct)
     return RobustPerformance(
         omega=omega, direct=direct, nominal=nominal, stability=stability, mu=mu, peak=peak,

@@ -173,3 +173,23 @@ def test_zero_matrix_and_bad_input():
         mussv(system, [[1, 1], [1, 1]], [1.0, np.nan])
     with pytest.raises(ModelError, match="'M': no frequencies"):
         mussv(np.zeros((0, 2, 2)), [[1, 1], [1, 1]])
+
+
+def test_a_rank_one_start_gives_the_same_bounds_in_one_step():
+    # M1 of (5.5) is rank one: mu = |W1 S| + |W2 T| exactly; both starts reach it to rtol
+    from robust.mussv import _mussv_rank_one
+    from robust.performance import _M1_BLOCKS, _m1
+
+    w = np.logspace(-2, 4, 400)
+    s = 1j * w
+    loop = 50 / (s * (0.01 * s + 1))
+    S, T = 1 / (1 + loop), loop / (1 + loop)
+    w1, w2 = 1 / (0.09 * s + 1), (0.01 * s + 0.5) / (0.005 * s + 1)
+    M = _m1(S, T, w1, w2)
+    direct = np.abs(w1 * S) + np.abs(w2 * T)
+    started, plain = _mussv_rank_one(M, _M1_BLOCKS, w), mussv(M, _M1_BLOCKS, w)
+    # rtol 1e-9 of the D-scaling plus rounding of the 2 x 2 products
+    assert np.max(np.abs(started.upper - direct) / direct) < 1e-9
+    assert np.max(np.abs(started.upper - plain.upper) / plain.upper) < 1e-9
+    assert np.all(started.lower <= started.upper) and np.max(1 - started.lower / started.upper) < 1e-9
+    assert started.iterations.max() == 1 < plain.iterations.max()
