@@ -15,7 +15,10 @@ analysis, export and simulation only on its design. :func:`run_stages` keeps eve
   this process in pipeline order, with the status lines on the console, whatever finished
   first; the workers' own progress bars are off (they would interleave).
 
-A stage is ready when every stage it needs has finished; ready stages start in pipeline order.
+A stage is ready when every stage it needs has finished. Ready stages start longest chain
+first: the one with the longest chain of stages waiting on it (its height in the DAG), then
+in pipeline order; the run lasts at least as long as its longest chain (a link's identify,
+design, export and simulate), so that chain should never wait behind a stage nothing waits for.
 Workers are forked (the stages' actions are closures over the run's configuration, which a
 fork inherits and pickling could not carry), after python-control is loaded here once; where
 fork is not available the stages run here, one after the other. The first failure in pipeline order is raised once running stages have
@@ -87,6 +90,7 @@ class _Schedule:
             if missing:
                 raise ConfigError(f"stage '{stage.name}' needs {missing}, which do not run before it")
             self.keys[stage.name] = _stage_key(stage, self.keys, fingerprint)
+        self.heights = _heights(stages)
         self.runs: dict[str, StageRun] = {}
         self.texts: dict[str, str] = {}
         self.failures: dict[str, BaseException] = {}
@@ -128,7 +132,8 @@ class _Schedule:
         """Start ready stages (none after a failure), wait for one to finish, print, repeat."""
         while True:
             if not self.failures:
-                for stage in [s for s in pending if self._ready(s)][:self.jobs - len(running)]:
+                ready = sorted((s for s in pending if self._ready(s)), key=lambda s: -self.heights[s.name])
+                for stage in ready[:self.jobs - len(running)]:
                     pending.remove(stage)
                     upstream = {n: self.runs[n].outputs for n in stage.needs}
                     running[pool.submit(_work, stage.name, upstream)] = stage.name
@@ -171,6 +176,16 @@ class _Schedule:
             else:
                 return
             self.printed += 1
+
+
+def _heights(stages: list[Stage]) -> dict[str, int]:
+    """Per stage, the number of stages on the longest chain that starts at it (1 for a stage
+    nothing needs); stages come in pipeline order, each after those it needs."""
+    heights: dict[str, int] = {}
+    for stage in reversed(stages):
+        below = [heights[s.name] for s in stages if stage.name in s.needs]
+        heights[stage.name] = 1 + max(below, default=0)
+    return heights
 
 
 def _preload() -> None:

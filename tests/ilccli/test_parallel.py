@@ -90,3 +90,19 @@ def test_jobs_must_be_positive(tmp_path, capsys):
         main(["run", str(CASE), "--out", str(tmp_path / "x"), "--jobs", "0"])
     assert exit.value.code == 2
     assert "--jobs '0': expected a whole number >= 1" in capsys.readouterr().err
+
+
+def test_the_longest_chain_is_started_first():
+    from ilccli.parallel import _heights
+
+    def nothing(context):
+        return {}
+
+    stages = [Stage("a/identify", nothing), Stage("a/design", nothing, needs=("a/identify",)),
+              Stage("b/identify", nothing), Stage("b/design", nothing, needs=("b/identify",)),
+              Stage("b/simulate", nothing, needs=("b/design",)), Stage("arm", nothing)]
+    heights = _heights(stages)
+    assert heights == {"a/identify": 2, "a/design": 1, "b/identify": 3, "b/design": 2, "b/simulate": 1, "arm": 1}
+    # what the scheduler sorts by: b's chain first, then pipeline order among equals
+    ready = sorted(stages, key=lambda s: -heights[s.name])
+    assert [s.name for s in ready][:3] == ["b/identify", "a/identify", "b/design"]
