@@ -61,6 +61,12 @@ def _untimed(value):
     return value
 
 
+def stage_seconds(case_dir: Path) -> list[tuple[str, float]]:
+    """Each stage's wall time as the run recorded it (pipeline.json; the report's from its log)."""
+    stages = json.loads((case_dir / "pipeline.json").read_text())["payload"]["stages"]
+    return [(s["name"], s.get("ran_seconds", s["seconds"])) for s in stages]
+
+
 def load() -> str:
     return " ".join(f"{v:.2f}" for v in os.getloadavg())
 
@@ -92,7 +98,13 @@ def main() -> None:
           f"= {100 * c1 / 79:.0f} % of the 79 s measured for the issue (target <= 40 %)")
     cached = [timed([*ilc, "-q", "run", args.case, "--out", str(root / f"jobs{args.jobs}")], env)[0]
               for _ in range(3)]
-    print(f"cached rerun: best {min(cached):.2f} s, median {sorted(cached)[1]:.2f} s wall (target < 1 s)")
+    print(f"cached rerun: best {min(cached):.2f} s, median {sorted(cached)[1]:.2f} s wall (target < 1 s; the "
+          "first rerun after a run also hashes the outputs, later ones compare their identities)")
+    for name, seconds in stage_seconds(root / "jobs1"):
+        print(f"  --jobs 1 stage {name:20s} {seconds:6.1f} s wall")
+    wall, cpu = timed([*ilc, "-q", "report", str(root / "jobs1")], env)
+    print(f"report stage alone (ilc report, same figures and tables): {wall:.1f} s wall, {cpu:.1f} s CPU "
+          f"= {100 * cpu / 34:.0f} % of the 34 s measured for the issue (target <= 20 %)")
     a, b = payloads(root / "jobs1"), payloads(root / f"jobs{args.jobs}")
     differ = sorted(k for k in a if a[k] != b.get(k))
     print(f"same run: {len(a)} artifacts compared, {len(differ)} differ{': ' + ', '.join(differ) if differ else ''}")
