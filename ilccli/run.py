@@ -28,6 +28,7 @@ import ilcdata
 from ilcbase.artifacts import write_artifact
 from ilcbase.locks import case_lock
 from ilcbase.lti import freqresp
+from sysid.record import sidecar_path
 
 from .configuration import check_weights_once, load_config
 from .options import count
@@ -93,8 +94,6 @@ def _ordered(stages) -> list[str]:
 
 
 def _identify(name, link, log) -> Stage:
-    from sysid.record import sidecar_path   # here: a cached run need not load sysid
-
     ident = link["identify"]
     records = {"estimation": link["estimation"], "validation": link["validation"]}
     inputs = dict(records)
