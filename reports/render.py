@@ -7,12 +7,13 @@ report: matplotlib's own vector output, placed on the page as it is (:mod:`repor
 its text kept as text in a Type 3 font of the glyphs it uses (a TrueType subset, fonttype 42,
 cost 0.4-0.7 s of font subsetting per figure). No figure goes through a bitmap.
 
-One pass, not one ``savefig`` per format: most of a vector save is the artists' own work (tick
+One pass, not one ``savefig`` per format: part of a vector save is the artists' own work (tick
 placement, text layout, transforms), the same for both formats, so :class:`_Both` hands every
-drawing call of one ``figure.draw`` to matplotlib's SVG and PDF renderers alike (0.4 of the
-report's drawing time saved). The SVG is byte for byte what ``savefig`` writes; the PDF's text
-is placed with the SVG renderer's (unhinted) glyph metrics, within a fraction of a point of its
-own.
+drawing call of one ``figure.draw`` to matplotlib's SVG and PDF renderers alike (a tenth of the
+thesis report's drawing time; the rest is per format: glyphs, path output, and building the
+artists, which a second save reuses anyway). The SVG is byte for byte what ``savefig`` writes;
+the PDF's text is placed with the SVG renderer's (unhinted) glyph metrics, within a fraction of
+a point of its own.
 
 Plots are independent jobs: :func:`render_figures` draws them in a pool of processes (``jobs``,
 default :func:`set_jobs`'s value, else the machine's cores), or with any ``map`` it is given
