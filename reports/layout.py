@@ -122,4 +122,11 @@ class Case:
         if output not in self.outputs.get(f"{group}/{stage}", ()):
             return None
         path = stage_dir(self.root, group, stage) / name
-        return read_artifact(path, kind) if path.is_file() else None
+        if (path, kind) not in self._read:   # sections share artifacts (a trial: its section, the comparison)
+            self._read[path, kind] = read_artifact(path, kind) if path.is_file() else None
+        return self._read[path, kind]
+
+    @cached_property
+    def _read(self) -> dict[tuple[Path, str], Artifact | None]:
+        """Artifacts read so far: each is read (and its hashes checked) once per report."""
+        return {}
