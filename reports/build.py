@@ -67,8 +67,16 @@ def _title(case: Case) -> str:
 
 
 def _subtitle(case: Case) -> str:
+    parts = []
+    if case.config.get("links"):
+        parts.append("closed-loop identification, model reduction, robust ILC design by mu-synthesis, export and "
+                     "simulation")
+    if case.config.get("arm", {}).get("enabled"):
+        designs = " and ".join(case.config["arm"].get("designs", ()))
+        parts.append(f"the 2-DOF arm as the rig: MIMO identification, {designs} design, export, robust ILC on the "
+                     "nonlinear arm")
     text = (f"Case '{case.config['case']['name']}' ({case.config.get('source', '')}), directory '{case.root.name}': "
-            "closed-loop identification, model reduction, robust ILC design by mu-synthesis, export and simulation")
+            + "; ".join(parts or ["no stages configured"]))
     if case.thesis:
         text += (", following the thesis \"Iterative Learning Control for Robot Manipulators\" chapter by chapter "
                  "(ch. 4 identification, ch. 5 robust ILC, ch. 6 adaptive ILC)")
