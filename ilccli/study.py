@@ -39,12 +39,13 @@ STUDY.toml::
     w1_tau = [0.05, 0.09, 0.2]
     w2_rinf = [1.5, 2.0, 3.0]
 
-    [settings]                 # every key optional, see DEFAULTS
-    iterations = 10
+    [settings]                 # every key optional: nominal, controller, max_iterations, max_order, check,
+    iterations = 10            # amplitude, omega, duration, dt, iterations, rtol, chunk (DEFAULTS below)
 """
 
 from __future__ import annotations
 
+import argparse
 import hashlib
 import itertools
 import json
@@ -74,7 +75,10 @@ def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "study", help="a grid or random sample of weights, Delta and noise (or a Monte Carlo run) on a Dask cluster",
         description="Evaluate every point of STUDY.toml (a robust ILC design and its trials, or chunks of a Monte "
-        "Carlo run) as independent tasks and gather one table; finished points are kept, a rerun resumes.")
+        "Carlo run) as independent tasks and gather one table; finished points are kept, a rerun resumes.",
+        # the file's format, as the module notes give it
+        epilog="STUDY.toml, for example:\n" + __doc__.split("STUDY.toml::\n", 1)[1],
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("study", type=Path, metavar="STUDY.toml")
     parser.add_argument("--out", type=Path, metavar="DIR", help="the study's directory (default out/study-<name>)")
     parser.add_argument("--scheduler", default="local", metavar="local|serial|tcp://HOST:PORT",
