@@ -6,7 +6,9 @@ Reads a plant artifact (or a bundled model with ``--bundled``), runs
 model, Hankel singular values, the error bound and measured error, the DC gains; the
 ``.npz`` sidecar holds the Bode data of figures 4.6-4.9 (``omega`` in rad/s; ``full`` and
 ``reduced``: complex responses of shape (n, outputs, inputs)) and the error grid
-``error_omega``.
+``error_omega``. ``--keep-integrators`` keeps poles on or within ``robust.reduce.AXIS_RTOL``
+(relative to the largest pole) of the imaginary axis exactly and reduces the rest (an
+identified plant with integrators, such as the arm's 2x2 plant); without it they are refused.
 """
 
 from __future__ import annotations
@@ -43,6 +45,9 @@ def register(subparsers) -> None:
     parser.add_argument("--method", choices=("spa", "truncate", "matchdc"), default="spa",
                         help="spa: singular perturbation, exact DC gain (default; matchdc is MATLAB's name for it); "
                         "truncate: balanced truncation")
+    parser.add_argument("--keep-integrators", action="store_true",
+                        help="keep poles on or near the imaginary axis (integrators; within 1e-6 of the largest pole "
+                        "magnitude) exactly and reduce the rest; the error bound is that of the reduced part")
     parser.add_argument("-o", "--output", default="out/nominal.json",
                         help="nominal artifact to write (default out/nominal.json)")
     parser.set_defaults(handler=run)
@@ -54,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
     G = read_system(path, _PLANT_KINDS)
     as_statespace(G, str(path))        # finite and proper, with the file named
     try:
-        result = balanced_reduction(G, args.order, args.method)
+        result = balanced_reduction(G, args.order, args.method,
+                                    boundary="keep" if args.keep_integrators else "refuse")
     except ModelError as exc:          # the model's own trouble (e.g. an integrator): name the file
         raise ModelError(f"plant '{path}': {exc}") from None
     omega = np.logspace(np.log10(result.omega[0]), np.log10(result.omega[-1]), _BODE_POINTS)
@@ -64,7 +70,8 @@ def run(args: argparse.Namespace) -> int:
     arrays = {"omega": omega, "full": freqresp(G, omega), "reduced": freqresp(result.system, omega),
               "error_omega": result.omega}
     written = write_artifact(output, "nominal", payload, arrays=arrays, inputs={"plant": path},
-                             config={"order": args.order, "method": args.method})
+                             config={"order": args.order, "method": args.method,
+                                     "keep_integrators": args.keep_integrators})
     _summary(result, written)
     return 0
 
@@ -84,13 +91,18 @@ def _summary(result, path: Path) -> None:
     print(f"Hankel singular values: {hsv}")
     print(f"{result.method} to order {result.order}: error bound 2*sum(discarded) = {result.bound:.4g}, "
           f"measured H-inf error {result.error:.4g} at {result.error_frequency:.4g} rad/s")
-    print(f"DC gain: full {np.ravel(result.dc_full.real)[0]:.6g}, reduced {np.ravel(result.dc_reduced.real)[0]:.6g} "
-          f"(relative difference {result.dc_error:.2e})")
+    part = " of the reduced part" if result.n_boundary else ""
+    if result.dc_full.size == 1:
+        print(f"DC gain{part}: full {result.dc_full.real.item():.6g}, reduced {result.dc_reduced.real.item():.6g} "
+              f"(relative difference {result.dc_error:.2e})")
+    else:
+        print(f"DC gain{part}: sigma_max full {np.linalg.norm(result.dc_full, 2):.6g}, reduced "
+              f"{np.linalg.norm(result.dc_reduced, 2):.6g} (relative difference {result.dc_error:.2e})")
     if result.system.ninputs == 1 and result.system.noutputs == 1:
         tf = control.tf(result.system)
         num = " ".join(f"{c:.4g}" for c in tf.num[0][0])
         den = " ".join(f"{c:.4g}" for c in tf.den[0][0])
         print(f"Gn(s) = [{num}] / [{den}]")
-    if result.n_unstable:
+    if result.n_unstable or result.n_boundary:
         print(result.note)
     status(f"wrote {path}")

@@ -3,10 +3,18 @@
 Thesis sec. 4.3.1, eqs. (4.6)-(4.9); Liu & Anderson (1989), "Singular perturbation
 approximation of balanced systems"; square-root balancing as in Tombs & Postlethwaite (1987).
 
-1. Realize the system and equilibrate A (diagonal scaling); poles on the stability
-   boundary are refused (a balanced realization does not exist there).
+1. Realize the system and equilibrate A (diagonal scaling). Poles on the stability
+   boundary are refused by default (a balanced realization does not exist there); with
+   ``boundary="keep"`` they are kept exactly instead (step 2), as MATLAB's ``balred`` does.
 2. Unstable systems are split G = Gs + Gu by an ordered real Schur form and a Sylvester
-   equation; Gu is kept as it is and the stable part Gs is reduced.
+   equation; Gu is kept as it is and the stable part Gs is reduced. With
+   ``boundary="keep"``, Gu also holds the poles within a relative distance ``AXIS_RTOL``
+   of the boundary, measured on the system's own frequency scale: continuous, a pole p
+   with Re p >= -AXIS_RTOL * max_i |p_i|; discrete, the same for s = ln(z) / dt (poles at
+   z = 0 excluded from the scale). An identified integrator lands a little off s = 0
+   (after d2c of an output-error fit: 6e-8 rad/s beside poles up to 773 rad/s); left in
+   Gs its gramians grow like 1 / |Re p| and the balancing of the other states is lost in
+   rounding. Kept exactly, the bound 2 sum(discarded sigma_i) holds for G - Gr = Gs - Gsr.
 3. Cholesky factors of the gramians (Hammarling's method, SLICOT SB03OD) give the Hankel
    singular values sigma_i = sv(Uo Uc) and the balancing maps T = Uc V S^-1/2,
    T^-1 = S^-1/2 U^T Uo; states with sigma_i at rounding level are dropped first (they
@@ -34,9 +42,15 @@ from ilcbase.lti import as_lti, as_statespace, freqresp, sample_time
 
 from ._realization import covering_grid
 
-__all__ = ["ReductionResult", "balanced_reduction", "balred", "hankel_singular_values"]
+__all__ = ["AXIS_RTOL", "ReductionResult", "balanced_reduction", "balred", "hankel_singular_values"]
 
 _METHODS = ("spa", "truncate")
+_BOUNDARY_CHOICES = ("refuse", "keep")
+# A pole this close to the boundary, relative to the system's fastest pole, is an integrator
+# (or undamped mode) for reduction: its time constant is over 1e6 times the fastest one, so no
+# experiment of the system's own time scale tells it from one, and its gramian entries exceed
+# the fast states' by that factor, near the limit of square-root balancing in double precision.
+AXIS_RTOL = 1e-6
 _ALIASES = {"matchdc": "spa"}   # MATLAB's balred option name for the DC-matching method
 _BOUNDARY_RTOL = 1e-9     # pole this close (relative) to the stability boundary counts as on it
 _MINIMAL_RTOL = 1e-14     # sigma_i / sigma_1 below this: state at rounding level, dropped
@@ -60,14 +74,19 @@ class ReductionResult:
         Hankel singular values of the stable part, descending.
     n_unstable : int
         Unstable poles kept unchanged (the split of step 2); 0 for a stable input.
+    n_boundary : int
+        Poles on or within ``AXIS_RTOL`` of the stability boundary kept unchanged
+        (``boundary="keep"``); 0 otherwise. ``hsv`` and ``bound`` are those of the rest.
     bound : float
         A-priori H-infinity error bound 2 * sum of the discarded Hankel singular values.
     error, error_frequency : float
-        max over ``omega`` of sigma_max(G - Gr), and where it occurs.
+        max over ``omega`` of sigma_max(G - Gr), and where it occurs; with boundary poles
+        kept, of sigma_max(Gs - Gsr), the reduced part (G - Gr in exact arithmetic).
     omega : ndarray
         The grid of the error measurement (rad/s).
     dc_full, dc_reduced : ndarray
-        DC gains (s = 0 or z = 1) of the input and of the reduced model.
+        DC gains (s = 0 or z = 1) of the input and of the reduced model; with boundary
+        poles kept, of the reduced part only (full and reduced Gs: G itself has none).
     note : str
         What was done, e.g. the stable/unstable split.
     """
@@ -85,6 +104,7 @@ class ReductionResult:
     dc_full: np.ndarray
     dc_reduced: np.ndarray
     note: str
+    n_boundary: int = 0
 
     @property
     def dc_error(self) -> float:
@@ -98,7 +118,7 @@ class ReductionResult:
             "method": self.method, "hsv": encode_array(self.hsv), "n_unstable": self.n_unstable,
             "bound": self.bound, "error": self.error, "error_frequency": self.error_frequency,
             "omega": encode_array(self.omega), "dc_full": encode_array(self.dc_full),
-            "dc_reduced": encode_array(self.dc_reduced), "note": self.note,
+            "dc_reduced": encode_array(self.dc_reduced), "note": self.note, "n_boundary": self.n_boundary,
         }
 
     @classmethod
@@ -108,7 +128,7 @@ class ReductionResult:
                    full=decode_system(data["full"], where="reduction 'full'"), order=int(data["order"]),
                    method=data["method"], n_unstable=int(data["n_unstable"]), bound=float(data["bound"]),
                    error=float(data["error"]), error_frequency=float(data["error_frequency"]),
-                   note=data["note"], **arrays)
+                   note=data["note"], n_boundary=int(data.get("n_boundary", 0)), **arrays)
 
     def to_frd(self, which: str = "reduced") -> control.FrequencyResponseData:
         """The reduced model, the full one or their difference on the error grid ``omega``, as FRD.
@@ -156,7 +176,7 @@ class ReductionResult:
             return bode(responses, [responses[0].name, f"{responses[1].name}, {self.method}"], ax)
         canvas = Canvas(ax)
         a = canvas[0, 0]
-        kept = self.order - self.n_unstable
+        kept = self.order - self.n_unstable - self.n_boundary
         index = np.arange(1, self.hsv.size + 1)
         a.semilogy(index[:kept], self.hsv[:kept], "o", color="C0", label=f"kept ({kept})")
         a.semilogy(index[kept:], self.hsv[kept:], "x", color="C3", label=f"discarded ({self.hsv.size - kept})")
@@ -169,20 +189,29 @@ class ReductionResult:
         return canvas.finish(title=self.note.split(";")[0])
 
 
-def hankel_singular_values(sys) -> np.ndarray:
+def hankel_singular_values(sys, *, boundary: str = "refuse") -> np.ndarray:
     """Hankel singular values, descending; ``inf`` for each unstable pole (as MATLAB's ``hsvd``).
+
+    Parameters
+    ----------
+    sys : TransferFunction or StateSpace
+    boundary : {"refuse", "keep"}
+        "keep": poles on or within ``AXIS_RTOL`` of the stability boundary count as unstable
+        (``inf``) instead of being refused; see :func:`balanced_reduction`.
 
     Raises
     ------
     ModelError
-        If a pole lies on the imaginary axis (continuous) or the unit circle (discrete).
+        If a pole lies on the imaginary axis (continuous) or the unit circle (discrete) and
+        ``boundary`` is "refuse".
     """
-    full = _realize(sys)
-    stable, unstable = _split(full)
-    return np.concatenate([np.full(unstable.nstates, np.inf), _balance(stable)[0]])
+    full = _realize(sys, _check_boundary_choice(boundary))
+    stable, kept = _split(full, _stable_threshold(full) if boundary == "keep" else 0.0)
+    return np.concatenate([np.full(kept.nstates, np.inf), _balance(stable)[0]])
 
 
-def balanced_reduction(sys, order: int, method: str = "spa", *, omega=None) -> ReductionResult:
+def balanced_reduction(sys, order: int, method: str = "spa", *, omega=None,
+                       boundary: str = "refuse") -> ReductionResult:
     """Reduce a system to ``order`` states by balanced SPA (thesis eq. (4.9)) or truncation.
 
     Parameters
@@ -190,7 +219,7 @@ def balanced_reduction(sys, order: int, method: str = "spa", *, omega=None) -> R
     sys : TransferFunction or StateSpace
         Continuous or discrete, SISO or MIMO. Unstable poles are kept (stable/unstable split).
     order : int
-        States of the reduced model, at least the number of unstable poles.
+        States of the reduced model, at least the number of poles kept.
     method : {"spa", "truncate", "matchdc"}
         Singular perturbation approximation (exact at DC) or balanced truncation (exact at
         infinite frequency for continuous systems, not at DC); "matchdc" (MATLAB's name) is
@@ -199,6 +228,11 @@ def balanced_reduction(sys, order: int, method: str = "spa", *, omega=None) -> R
         Grid (rad/s) on which the H-infinity error is measured: a non-empty 1-D array of
         finite frequencies >= 0; default: 2000 points covering the poles and zeros of both
         models.
+    boundary : {"refuse", "keep"}
+        Poles on the stability boundary: "refuse" (default) raises; "keep" keeps every pole
+        within ``AXIS_RTOL`` (relative to the largest pole magnitude, module docstring) of
+        the boundary exactly, split off with the unstable ones, and reduces the rest; the
+        error bound is then that of the reduced part, which is also the bound on G - Gr.
 
     Returns
     -------
@@ -207,32 +241,46 @@ def balanced_reduction(sys, order: int, method: str = "spa", *, omega=None) -> R
     Raises
     ------
     ModelError
-        If a pole lies on the stability boundary (the message names it and suggests a shift).
+        If a pole lies on the stability boundary and ``boundary`` is "refuse" (the message
+        names it and suggests ``boundary="keep"`` or a shift).
     ConfigError
-        If ``order`` or ``method`` is invalid.
+        If ``order``, ``method`` or ``boundary`` is invalid.
     DesignError
-        If the measured error exceeds the a-priori bound (numerical trouble).
+        If the measured error exceeds the a-priori bound (numerical trouble; the message
+        names poles near the boundary when there are any).
     """
-    full = _realize(sys)
+    full = _realize(sys, _check_boundary_choice(boundary))
     method = _ALIASES.get(method, method) if isinstance(method, str) else method
     if method not in _METHODS:
         raise ConfigError(f"'method': unknown {method!r}; expected one of {', '.join(_METHODS)} (or 'matchdc')")
     omega = None if omega is None else _check_omega(omega)
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 0 <= order <= full.nstates:
         raise ConfigError(f"'order' must be an integer from 0 to {full.nstates} (the full order), got {order!r}")
-    stable, unstable = _split(full)
-    if order < unstable.nstates:
-        raise ConfigError(f"'order' = {order} is below the {unstable.nstates} unstable poles, which are kept; "
-                          f"use order >= {unstable.nstates}")
-    hsv, reduced_stable = _reduce_stable(stable, order - unstable.nstates, method)
-    reduced = _parallel(reduced_stable, unstable)
-    return _qualify(sys, full, reduced, order, method, hsv, unstable.nstates, omega)
+    threshold = _stable_threshold(full) if boundary == "keep" else 0.0
+    stable, kept = _split(full, threshold)
+    n_unstable = _count_unstable(kept, threshold)
+    if order < kept.nstates:
+        what = (f"{n_unstable} unstable poles" if n_unstable == kept.nstates else
+                f"{kept.nstates} poles kept ({kept.nstates - n_unstable} on or near the stability boundary, "
+                f"{n_unstable} unstable)")
+        raise ConfigError(f"'order' = {order} is below the {what}, which are kept; use order >= {kept.nstates}")
+    hsv, reduced_stable = _reduce_stable(stable, order - kept.nstates, method)
+    reduced = _parallel(reduced_stable, kept)
+    parts = (stable, reduced_stable) if kept.nstates > n_unstable else None
+    return _qualify(sys, full, reduced, order, method, hsv, (n_unstable, kept.nstates - n_unstable), omega, parts)
 
 
 balred = balanced_reduction
 
 
 # ----- realization, checks, split ---------------------------------------------------------------
+
+def _check_boundary_choice(boundary) -> bool:
+    """True if boundary poles are to be refused."""
+    if boundary not in _BOUNDARY_CHOICES:
+        raise ConfigError(f"'boundary': unknown {boundary!r}; expected one of {', '.join(_BOUNDARY_CHOICES)}")
+    return boundary == "refuse"
+
 
 def _check_omega(omega) -> np.ndarray:
     try:
@@ -247,14 +295,15 @@ def _check_omega(omega) -> np.ndarray:
     return grid
 
 
-def _realize(sys) -> control.StateSpace:
+def _realize(sys, refuse_boundary: bool = True) -> control.StateSpace:
     ss = as_statespace(as_lti(sys, "sys"), "sys")
     if ss.nstates == 0:
         raise ModelError("'sys' has no states; there is nothing to reduce")
     A, T = scipy.linalg.matrix_balance(ss.A, permute=False, separate=True)
     scale = T[0]
     ss = control.ss(A, ss.B / scale[:, None], ss.C * scale[None, :], ss.D, ss.dt)
-    _check_boundary(ss)
+    if refuse_boundary:
+        _check_boundary(ss)
     return ss
 
 
@@ -272,13 +321,43 @@ def _check_boundary(ss: control.StateSpace) -> None:
         where = "on the imaginary axis"
     if bad.size:
         raise ModelError(f"'sys' has poles {np.round(bad, 9).tolist()} {where}; balanced reduction needs them "
-                         f"off the stability boundary: {hint}")
+                         f"off the stability boundary: {hint}; or keep them exactly: boundary='keep' "
+                         "(ilc reduce --keep-integrators)")
 
 
-def _split(ss: control.StateSpace) -> tuple[control.StateSpace, control.StateSpace]:
-    """G = Gs + Gu with Gs stable and Gu antistable (ordered Schur form + Sylvester equation)."""
-    discrete = bool(sample_time(ss))
-    Tm, Z, k = scipy.linalg.schur(ss.A, output="real", sort="iuc" if discrete else "lhp")
+def _speeds(ss: control.StateSpace) -> np.ndarray:
+    """Poles as continuous-time rates: p, or ln(z) / dt (z = 0, infinitely fast, left out)."""
+    p = np.linalg.eigvals(ss.A)
+    dt = sample_time(ss)
+    if not dt:
+        return p
+    p = p[np.abs(p) > 0]
+    return np.log(p.astype(complex)) / dt
+
+
+def _stable_threshold(ss: control.StateSpace) -> float:
+    """Rate AXIS_RTOL * max |p|: a pole with Re p above minus this is kept (on the boundary)."""
+    s = _speeds(ss)
+    return float(AXIS_RTOL * np.abs(s).max()) if s.size else 0.0
+
+
+def _count_unstable(kept: control.StateSpace, threshold: float) -> int:
+    return int(np.sum(_speeds(kept).real > threshold)) if kept.nstates else 0
+
+
+def _split(ss: control.StateSpace, threshold: float = 0.0) -> tuple[control.StateSpace, control.StateSpace]:
+    """G = Gs + Gk, Gs with its rates Re p < -threshold and Gk the rest (ordered Schur form + Sylvester).
+
+    ``threshold`` 0: Gk is the antistable part. The Sylvester equation is well conditioned as
+    long as the two spectra are apart, which the threshold (far from both groups) ensures.
+    """
+    dt = sample_time(ss)
+    if dt:
+        radius = np.exp(-threshold * dt)
+        order = "iuc" if threshold == 0 else (lambda re, im: np.hypot(re, im) < radius)
+    else:
+        order = "lhp" if threshold == 0 else (lambda re, im: re < -threshold)
+    Tm, Z, k = scipy.linalg.schur(ss.A, output="real", sort=order)
     B, C = Z.T @ ss.B, ss.C @ Z
     if k == Tm.shape[0]:
         return control.ss(Tm, B, C, ss.D, ss.dt), control.ss([], [], [], np.zeros_like(ss.D), ss.dt)
@@ -348,25 +427,49 @@ def _reduce_stable(stable: control.StateSpace, r: int, method: str):
 
 # ----- verification ----------------------------------------------------------------------------
 
-def _qualify(sys, full, reduced, order, method, hsv, n_unstable, omega) -> ReductionResult:
-    r_stable = order - n_unstable
+def _qualify(sys, full, reduced, order, method, hsv, kept, omega, parts) -> ReductionResult:
+    n_unstable, n_boundary = kept
+    r_stable = order - n_unstable - n_boundary
     bound = float(2.0 * hsv[r_stable:].sum())
     omega = covering_grid(full, reduced, points=_GRID_POINTS) if omega is None else omega
-    diff = freqresp(sys, omega) - freqresp(reduced, omega)   # the input itself: TFs evaluated exactly
+    # Kept boundary poles cancel exactly in G - Gr = Gs - Gsr, and only that difference is
+    # numerically determined: a pole within AXIS_RTOL of the axis moves by rounding of the
+    # realization (eigenvalue condition numbers of 1e8 in an identified companion form) by
+    # more than its distance to s = 0, and so does G below that frequency.
+    truth, model = (sys, reduced) if parts is None else parts   # the input itself: TFs evaluated exactly
+    diff = freqresp(truth, omega) - freqresp(model, omega)
     sv = np.linalg.norm(diff, ord=2, axis=(1, 2))
     k = int(np.argmax(sv))
-    scale = float(np.linalg.norm(freqresp(full, omega), ord=2, axis=(1, 2)).max())
+    scale = float(np.linalg.norm(freqresp(full if parts is None else truth, omega), ord=2, axis=(1, 2)).max())
     if sv[k] > bound * (1 + 1e-6) + 1e-9 * scale:
         raise DesignError(f"balanced_reduction: measured error {sv[k]:.3e} exceeds the bound {bound:.3e}; "
-                          "the realization is too ill-conditioned for this reduction")
+                          f"{_diagnosis(full, n_boundary)}")
     dc_var = "z = 1" if sample_time(full) else "s = 0"
     note = f"{method} of the balanced realization to order {order}"
     if n_unstable:
         note += (f"; the system has {n_unstable} unstable poles, kept unchanged: the stable part "
-                 f"(order {full.nstates - n_unstable}) was reduced to order {r_stable}")
-    note += f"; DC gain compared at {dc_var}"
+                 f"(order {full.nstates - n_unstable - n_boundary}) was reduced to order {r_stable}")
+    if n_boundary:
+        note += (f"; {n_boundary} poles on or within {AXIS_RTOL:g} x max|p| of the stability boundary "
+                 f"(integrators), kept unchanged: the rest (order {full.nstates - n_unstable - n_boundary}) "
+                 f"was reduced to order {r_stable}, and the bound is its bound")
+    note += f"; DC gain compared at {dc_var}" + ("" if parts is None else " for the reduced part")
     return ReductionResult(
         system=reduced, full=full, order=order, method=method, hsv=hsv, n_unstable=n_unstable, bound=bound,
         error=float(sv[k]), error_frequency=float(omega[k]), omega=omega,
-        dc_full=freqresp(sys, [0.0])[0], dc_reduced=freqresp(reduced, [0.0])[0], note=note,
+        dc_full=freqresp(truth, [0.0])[0], dc_reduced=freqresp(model, [0.0])[0], note=note,
+        n_boundary=n_boundary,
     )
+
+
+def _diagnosis(full, n_boundary) -> str:
+    """Why the bound failed: poles near the boundary left in the balanced part, if there are any."""
+    threshold = _stable_threshold(full)
+    s = _speeds(full)
+    near = s[np.abs(s.real) <= threshold]
+    if n_boundary or not near.size:
+        return "the realization is too ill-conditioned for this reduction"
+    return (f"'sys' has poles {np.array2string(near.real, precision=3)} within {AXIS_RTOL:g} x max|p| "
+            f"({np.abs(s).max():.4g} rad/s) of the stability boundary: integrators in effect, whose position (and "
+            "the response below it) is at the rounding level of the realization; keep them exactly with boundary='keep' "
+            "(ilc reduce --keep-integrators)")
