@@ -152,3 +152,78 @@ def test_matchdc_is_matlab_name_of_spa():
 def test_a_bad_error_grid_is_refused(omega, message):
     with pytest.raises(ConfigError, match=f"'omega': .*{message}"):
         balred(ilcdata.load_model("thesis-g2"), 3, omega=omega)
+
+
+def _with_integrators(rng, stable, pole=0.0):
+    """stable + one integrator per output (pole at ``pole``: 0 or a hair off, as identified),
+    mixed by a random similarity transform so the split has to find the integrators."""
+    dt = stable.dt
+    n, p = stable.nstates, stable.noutputs
+    a = np.exp(pole * dt) if dt else pole       # the integrator's pole (z = 1 or s = 0 when pole = 0)
+    A = scipy.linalg.block_diag(stable.A, a * np.eye(p))
+    B = np.vstack([stable.B, rng.standard_normal((p, stable.ninputs))])
+    C = np.hstack([stable.C, np.eye(p)])
+    T = np.eye(n + p) + 0.3 * rng.standard_normal((n + p, n + p))
+    return control.ss(np.linalg.solve(T, A @ T), np.linalg.solve(T, B), C @ T, stable.D, dt), \
+        control.ss(a * np.eye(p), B[n:], np.eye(p), np.zeros_like(stable.D), dt)
+
+
+@pytest.mark.parametrize("dt, pole", [(0, 0.0), (0, -1e-9), (0.01, 0.0), (0.01, -1e-9)])
+def test_integrators_are_kept_and_the_rest_reduced_within_its_bound(dt, pole, random_stable):
+    rng = np.random.default_rng(24)
+    stable = random_stable(rng, 6, 2, 2, dt)
+    G, integrators = _with_integrators(rng, stable, pole)
+    r = balanced_reduction(G, 5, boundary="keep")
+    assert (r.n_boundary, r.n_unstable, r.system.nstates) == (2, 0, 5)
+    assert "2 poles on or within 1e-06 x max|p| of the stability boundary" in r.note
+    # Kept exactly: the reduced model's slowest poles are the integrators' (relative to the
+    # fastest pole, rounding of the similarity transform and of the Schur form).
+    speeds = np.log(poles(r.system).astype(complex)) / dt if dt else poles(r.system)
+    scale = np.abs(np.log(poles(G).astype(complex)) / dt if dt else poles(G)).max()
+    np.testing.assert_allclose(np.sort(np.abs(speeds))[:2], abs(pole), atol=1e-10 * scale)
+    # the Hankel singular values and the bound are those of the stable part (realization-independent)
+    np.testing.assert_allclose(r.hsv, hankel_singular_values(stable), rtol=1e-6)
+    assert r.bound == pytest.approx(2 * r.hsv[3:].sum(), rel=1e-12)
+    assert r.error <= r.bound and r.dc_error < 1e-9       # SPA of the reduced part matches its DC
+    # G - Gr within the bound over the band where G is finite (away from the integrators' s = 0)
+    w = np.logspace(-2, np.log10(np.pi / dt) if dt else 3, 300)
+    assert np.linalg.norm(freqresp(G, w) - freqresp(r.system, w), 2, axis=(1, 2)).max() <= r.bound * (1 + 1e-6)
+    # Below the other poles G is the integrators' 1/s: reproduced to 1e-5 relative (the split's
+    # rounding, amplified by 1/|s| and cond(T) of the random mixing; 1e-7 measured), within the bound.
+    low = np.logspace(-6, -4, 5)
+    error = np.linalg.norm(freqresp(G, low) - freqresp(r.system, low), 2, axis=(1, 2))
+    assert error.max() <= r.bound
+    assert np.max(error / np.linalg.norm(freqresp(G, low), 2, axis=(1, 2))) < 1e-5
+    assert ReductionResult.from_dict(r.to_dict()).n_boundary == 2
+    assert np.isinf(hankel_singular_values(G, boundary="keep")[:2]).all()
+    with pytest.raises(ConfigError, match=r"below the 2 poles kept \(2 on or near the stability boundary"):
+        balanced_reduction(G, 1, boundary="keep")
+
+
+def test_a_near_integrator_of_a_companion_form_is_kept():
+    # As identified (issue 14): the integrator lands at -6e-8 rad/s beside a pole at 700 rad/s,
+    # a relative 1e-10, inside AXIS_RTOL; the refusal message for the arm plant is tested in
+    # tests/ilccli/test_reduce_command.py, where the default mode breaks down.
+    den = np.polymul(np.polymul([1.0, 6e-8], [1.0, 0.08]), np.polymul([1.0, 0.7], [1.0, 700.0]))
+    G = control.ss(control.tf([50.0, 100.0], den))
+    r = balanced_reduction(G, 2, boundary="keep")
+    assert (r.n_boundary, r.n_unstable) == (1, 0) and r.error <= r.bound
+    assert np.sort(np.abs(poles(r.system)))[0] == pytest.approx(6e-8, rel=1e-3)   # its pole, unmoved
+    w = np.logspace(-2, 4, 300)
+    assert np.linalg.norm(freqresp(G, w) - freqresp(r.system, w), 2, axis=(1, 2)).max() <= r.bound * (1 + 1e-6)
+
+
+def test_boundary_choice_is_checked():
+    with pytest.raises(ConfigError, match="'boundary': unknown 'drop'"):
+        balanced_reduction(ilcdata.load_model("thesis-g2"), 3, boundary="drop")
+    with pytest.raises(ModelError, match=r"boundary='keep'"):
+        balanced_reduction(control.tf([1.0], [1.0, 1.0, 0.0]), 1)
+
+
+def test_keep_does_not_change_a_system_without_boundary_poles():
+    G = ilcdata.load_model("thesis-g2")
+    a, b = balanced_reduction(G, 3), balanced_reduction(G, 3, boundary="keep")
+    assert b.n_boundary == 0
+    np.testing.assert_array_equal(a.system.A, b.system.A)
+    assert (a.bound, a.error, a.note) == (b.bound, b.error, b.note)
+    assert ReductionResult.from_dict(b.to_dict()).n_boundary == 0
