@@ -12,9 +12,12 @@ approximation of balanced systems"; square-root balancing as in Tombs & Postleth
    of the boundary, measured on the system's own frequency scale: continuous, a pole p
    with Re p >= -AXIS_RTOL * max_i |p_i|; discrete, the same for s = ln(z) / dt (poles at
    z = 0 excluded from the scale). An identified integrator lands a little off s = 0
-   (after d2c of an output-error fit: 6e-8 rad/s beside poles up to 773 rad/s); left in
-   Gs its gramians grow like 1 / |Re p| and the balancing of the other states is lost in
-   rounding. Kept exactly, the bound 2 sum(discarded sigma_i) holds for G - Gr = Gs - Gsr.
+   (after d2c of an output-error fit: -6e-8 rad/s beside poles up to 773 rad/s), and there
+   its position is rounding noise: with eigenvector condition numbers of 1e8 (a companion
+   form) rounding A moves it by 1e-5, across s = 0. Left in Gs, it dominates the gramians
+   (sigma_1 = 2e9) and any transformation moves it, so G - Gr below it is not determined
+   and the error check fails. Kept exactly, the bound 2 sum(discarded sigma_i) holds for
+   G - Gr = Gs - Gsr, and the error is measured on that difference.
 3. Cholesky factors of the gramians (Hammarling's method, SLICOT SB03OD) give the Hankel
    singular values sigma_i = sv(Uo Uc) and the balancing maps T = Uc V S^-1/2,
    T^-1 = S^-1/2 U^T Uo; states with sigma_i at rounding level are dropped first (they
@@ -48,8 +51,8 @@ _METHODS = ("spa", "truncate")
 _BOUNDARY_CHOICES = ("refuse", "keep")
 # A pole this close to the boundary, relative to the system's fastest pole, is an integrator
 # (or undamped mode) for reduction: its time constant is over 1e6 times the fastest one, so no
-# experiment of the system's own time scale tells it from one, and its gramian entries exceed
-# the fast states' by that factor, near the limit of square-root balancing in double precision.
+# experiment on the system's own time scale tells it from one, and in an ill-conditioned
+# realization rounding alone moves it that far (1e-5 rad/s of 773 in the arm plant, issue 14).
 AXIS_RTOL = 1e-6
 _ALIASES = {"matchdc": "spa"}   # MATLAB's balred option name for the DC-matching method
 _BOUNDARY_RTOL = 1e-9     # pole this close (relative) to the stability boundary counts as on it
