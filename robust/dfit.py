@@ -9,8 +9,8 @@ on the log magnitude alone: a weighted nonlinear least-squares problem over
              * [(s + a) / (s + b)]          (one first-order factor when the order is odd),
 
 with every ``w, z, v, x, a, b > 0``, so the fit is stable, minimum phase and biproper by
-construction (a quadratic with positive coefficients is Hurwitz), solved by Levenberg-Marquardt
-on box-free coordinates. Each order refines several starts and keeps the best: the previous
+construction (a quadratic with positive coefficients is Hurwitz), solved by a trust-region
+least-squares method on box-free coordinates. Each order refines several starts and keeps the best: the previous
 order's fit with one pole-zero pair added where the residual is worst (greedy continuation;
 one candidate is the cancelling pair that reproduces the previous fit, so the cost never grows
 with the order), a vector fit (Gustavsen & Semlyen 1999) of the minimum-phase response whose
@@ -380,7 +380,7 @@ class _Problem:
         return np.array(lo), np.array(hi)
 
     def refine(self, theta, order):
-        """Levenberg-Marquardt (MINPACK) from ``theta`` on box-free coordinates.
+        """Trust-region least squares (scipy's ``trf``) from ``theta`` on box-free coordinates.
 
         Each bounded parameter is ``mid + half * tanh(phi)``, so the iterates stay inside the
         box without the trust-region machinery of a bounded solver (several times faster).
@@ -394,7 +394,7 @@ class _Problem:
         def to_theta(phi):
             return np.where(free, phi, mid + half * np.tanh(phi))
 
-        # MINPACK asks for the Jacobian at the point whose residual it evaluated last: both
+        # The solver asks for the Jacobian at the point whose residual it evaluated last: both
         # come from one evaluation (same numbers as evaluating twice, half the work).
         last = {"key": None}
 
@@ -418,12 +418,17 @@ class _Problem:
 
         ratio = np.clip((theta - mid) / half, -1 + 1e-9, 1 - 1e-9)
         phi = np.where(free, theta, np.arctanh(ratio))
-        # MINPACK's lmder through leastsq: the same call as least_squares(method="lm",
-        # x_scale="jac", gtol=1e-8) makes, without its per-evaluation wrappers (a third of the
-        # fit's time on small problems).
-        x, _, info, _, _ = scipy.optimize.leastsq(fun, phi, Dfun=jac, full_output=True, ftol=_LM_TOL, xtol=_LM_TOL,
-                                                  gtol=_LM_GTOL, maxfev=_LM_EVALUATIONS * theta.size)
-        return to_theta(x), float(0.5 * np.dot(info["fvec"], info["fvec"]))
+        # Not MINPACK's lmder (leastsq, least_squares(method="lm")), although it is ~1.6x faster
+        # here: given the same residuals and Jacobians at every point, its iterates differ from
+        # one process to the next (issue 13: measured on scipy 1.17.1, the first differing step
+        # follows five identical evaluations; with glibc's MALLOC_PERTURB_ set the runs agree,
+        # so its result depends on the contents of memory it did not write). The fit converges
+        # within _LM_TOL either way, but the D-K iteration and the order choice of a cover
+        # amplify that difference into another controller. "trf" is numpy and LAPACK only, and
+        # gives the same bits in every process.
+        sol = scipy.optimize.least_squares(fun, phi, jac=jac, method="trf", x_scale="jac", ftol=_LM_TOL, xtol=_LM_TOL,
+                                           gtol=_LM_GTOL, max_nfev=_LM_EVALUATIONS * theta.size)
+        return to_theta(sol.x), float(0.5 * np.dot(sol.fun, sol.fun))
 
     def extend(self, theta, order):
         """Best order-``order`` fit (and its cost) from an order-(order - 1) fit plus one new pair."""
