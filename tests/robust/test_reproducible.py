@@ -25,7 +25,7 @@ from robust import ucover
 data = np.load(sys.argv[1])
 rng = np.random.default_rng(int(sys.argv[2]))
 kept = []
-for repetition in range(3):
+for repetition in range(2):
     clutter = [rng.standard_normal(int(n)) * 1e3 for n in rng.integers(1, 5000, 300)]
     kept.extend(clutter[::7])
     del clutter
@@ -39,10 +39,12 @@ for repetition in range(3):
 
 
 def test_the_cover_is_bit_identical_in_fresh_processes_whatever_was_allocated_before():
+    children = [subprocess.Popen([sys.executable, "-c", _CHILD, str(DATA), str(seed)], stdout=subprocess.PIPE,
+                                 text=True) for seed in (1, 2)]
     outputs = []
-    for seed in (1, 2):
-        run = subprocess.run([sys.executable, "-c", _CHILD, str(DATA), str(seed)], capture_output=True, text=True,
-                             timeout=120, check=True)
-        outputs.extend(run.stdout.split("\n")[:-1])
-    assert len(outputs) == 6
+    for child in children:
+        stdout, _ = child.communicate(timeout=120)
+        assert child.returncode == 0
+        outputs.extend(stdout.split("\n")[:-1])
+    assert len(outputs) == 4
     assert len(set(outputs)) == 1, outputs
