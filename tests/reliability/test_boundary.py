@@ -78,7 +78,7 @@ def test_a_failing_stage_prints_one_line_and_its_traceback_goes_to_the_log(monke
 
 def test_blas_threads_are_limited_before_numpy_is_loaded():
     # OpenBLAS reads OPENBLAS_NUM_THREADS when numpy loads it: the value must be set by then.
-    # The child stops at numpy's import (no need to load the toolkit) and reports the value.
+    # The child stops at numpy's import (no need to load the rest) and reports the value.
     code = (
         "import os, sys\n"
         "class Stop(Exception): pass\n"
@@ -87,7 +87,8 @@ def test_blas_threads_are_limited_before_numpy_is_loaded():
         "        if name == 'numpy':\n"
         "            print(os.environ.get('OPENBLAS_NUM_THREADS'), os.environ.get('OMP_NUM_THREADS')); raise Stop\n"
         "sys.meta_path.insert(0, Finder())\n"
-        "try:\n    import ilccli.main\nexcept Stop:\n    pass\n")
+        # ilccli.main itself may not load numpy (`ilc --help` does not): then the first stage does
+        "try:\n    import ilccli.main\n    import numpy\nexcept Stop:\n    pass\n")
     env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
     assert out.stdout.split() == ["1", "1"], out.stderr
