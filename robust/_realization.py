@@ -1,4 +1,5 @@
-"""Shared helpers: a frequency grid that covers a set of systems, and a verified minimal realization."""
+"""Shared helpers: a frequency grid that covers a set of systems, a verified minimal realization, and
+the TB01ID state scaling."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import numpy as np
 
 from ilcbase.lti import as_lti, as_statespace, freqresp, poles, sample_time
 
-__all__ = ["covering_grid", "minimal_realization", "relative_mismatch"]
+__all__ = ["covering_grid", "minimal_realization", "relative_mismatch", "scaled", "tb01id_scaled"]
 
 _MATCH_RTOL = 1e-8
 _TOLERANCES = (0.0, 1e-12, 1e-10, 1e-8)
@@ -62,3 +63,28 @@ def minimal_realization(sys, omega=None) -> control.StateSpace:
         if candidate.nstates < best.nstates and relative_mismatch(candidate, full, omega) <= _MATCH_RTOL:
             best = candidate
     return best
+
+
+def tb01id_scaled(sys):
+    """(A, B, C, s): the state space of ``sys`` in SLICOT TB01ID-scaled coordinates, x = diag(s) x_scaled.
+
+    The scaling is by powers of 2, so exact: the transfer function is unchanged. SB10AD's
+    controllers and identified realizations can be scaled over many decades, which makes
+    cI - A look singular (robust.bilinear) or fails the rank tests of robust.hinf.
+    """
+    import slycot
+
+    A, B, C = (np.array(M, dtype=float) for M in (sys.A, sys.B, sys.C))
+    if A.size == 0:
+        return A, B, C, np.ones(0)
+    _, A, B, C, s = slycot.tb01id(A.shape[0], B.shape[1], C.shape[0], 0.0, A, B, C, job="A")
+    return A, B, C, s
+
+
+def scaled(sys) -> control.StateSpace:
+    """``sys`` (same sample time) in TB01ID-scaled coordinates (:func:`tb01id_scaled`)."""
+    if not sys.nstates:
+        return sys
+    A, B, C, _ = tb01id_scaled(sys)
+    return control.ss(A, B, C, sys.D, sys.dt)
+

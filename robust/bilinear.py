@@ -38,10 +38,11 @@ import math
 import control
 import numpy as np
 import scipy.linalg
-import slycot
 
 from ilcbase.errors import ConfigError, ModelError
 from ilcbase.lti import as_statespace, is_continuous, sample_time
+
+from ._realization import tb01id_scaled
 
 __all__ = ["tustin", "w_plane", "w_frequency", "z_frequency", "tustin_constant"]
 
@@ -129,11 +130,8 @@ def _matrices(sys):
 
 def _scaled_matrices(sys):
     """(A, B, C, D) in TB01ID-scaled coordinates and the scaling s (x = diag(s) x_scaled)."""
-    A, B, C, D = _matrices(sys)
-    if A.size == 0:
-        return A, B, C, D, np.ones(0)
-    _, A, B, C, s = slycot.tb01id(A.shape[0], B.shape[1], C.shape[0], 0.0, A.copy(), B.copy(), C.copy(), job="A")
-    return A, B, C, D, s
+    A, B, C, s = tb01id_scaled(sys)
+    return A, B, C, _matrices(sys)[3], s
 
 
 def _singular(M) -> bool:

@@ -42,6 +42,7 @@ from ilcbase.artifacts import decode_system, encode_system
 from ilcbase.errors import AssumptionError, ConfigError, DesignError, ModelError
 from ilcbase.lti import as_statespace, is_continuous
 
+from ._realization import scaled
 from .lft import lft_lower
 
 __all__ = ["HinfResult", "hinf_synthesis", "hinfsyn", "check_hinf_assumptions", "hinf_norm",
@@ -345,10 +346,7 @@ def _initial_bracket(P, nmeas, ncon, gamma_range):
 
 def _balanced(P) -> control.StateSpace:
     """Diagonal state scaling (SLICOT TB01ID); the transfer function is unchanged."""
-    if P.nstates == 0:
-        return P
-    _, A, B, C, _ = slycot.tb01id(P.nstates, P.ninputs, P.noutputs, 0.0, P.A, P.B, P.C, job="A")
-    return control.ss(A, B, C, P.D)
+    return scaled(P)
 
 
 def riccati_infeasibility(P, nmeas: int, ncon: int, gamma: float) -> str | None:

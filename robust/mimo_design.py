@@ -36,13 +36,13 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
-import slycot
 
 from ilcbase.artifacts import decode_system, encode_system
 from ilcbase.errors import ConfigError, DesignError, ModelError
 from ilcbase.lti import as_statespace, is_continuous, sample_time
 from ilcbase.progress import get_logger
 
+from ._realization import scaled
 from .bilinear import tustin
 from .decentralized import _coupled_blocks, _default_check_grid, _interconnection, _per_joint
 from .dksyn import MusynResult, musyn
@@ -212,7 +212,9 @@ def mimo_rilc(
     P = mimo_generalized_plant(T, W1s, W2s, dt)
     synthesis = musyn(P, n, n, _coupled_blocks(n), omega, omega_check=omega_check,
                       max_iterations=max_iterations, callback=callback, **musyn_options)
-    full = _scaled(synthesis.controller)
+    # SB10AD's own coordinates can be scaled over many decades (robust.bilinear's notes), which
+    # the reductions and the export would inherit
+    full = scaled(synthesis.controller)
     evaluate = _Evaluator(T, W1s, W2s, dt, synthesis.omega_check)
     mu_full = evaluate(full)
     if mu_full is None:
@@ -260,16 +262,6 @@ class _Evaluator:
         if not self.radius(K) < 1.0:
             return None
         return mussv(_interconnection(self.T, K, self.W1, self.W2, self.dt, self.omega), self.blocks, self.omega)
-
-
-def _scaled(K) -> control.StateSpace:
-    """K in TB01ID-scaled coordinates (powers of 2, exact): SB10AD's own coordinates can be
-    scaled over many decades (robust.bilinear's notes), which the reductions and the export inherit."""
-    if not K.nstates:
-        return K
-    _, A, B, C, _ = slycot.tb01id(K.nstates, K.ninputs, K.noutputs, 0.0, np.array(K.A, float), np.array(K.B, float),
-                                  np.array(K.C, float), job="A")
-    return control.ss(A, B, C, K.D, K.dt)
 
 
 def _reduce(full, evaluate, full_peak, max_order, rtol):
