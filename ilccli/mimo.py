@@ -456,6 +456,7 @@ def write_linearization(plant_path, path) -> Path:
             strong = np.ones(band.sum(), bool) if i == j else ratio[:, i, j] > -20
             errors[f"G{i + 1}{j + 1}"] = float(error[strong, i, j].max()) if strong.any() else None
     payload = {"system": encode_system(L), "q": [float(x) for x in q], "band": [_LOW, _BAND], "error_db": errors,
-               "coupling": coupling(L, omega).to_dict(), "identified_coupling": coupling(G, omega).to_dict()}
+               # the identified plant's coupling on this grid is the one `ilc identify` stored
+               "coupling": coupling(L, omega).to_dict(), "identified_coupling": plant.payload["coupling"]}
     return write_artifact(path, "model", payload, arrays={"omega": omega, "identified": identified,
                                                           "linearization": truth}, inputs={"plant": plant_path})
