@@ -1,7 +1,7 @@
 """The whole pipeline's wall and CPU time: ``ilc run --jobs 2`` against ``--jobs 1``, a cached rerun,
 ``ilc --help`` (issue 13).
 
-    python benchmarks/bench_pipeline.py [--case thesis] [--jobs 2] [--keep DIR]
+    python benchmarks/bench_pipeline.py [--case thesis] [--jobs 2] [--keep DIR] [--baseline PYTHON]
 
 Each run is a fresh process on a fresh case directory, both in the same session, so the ratio
 sees the same machine; CPU time is the children's (user + system, workers included) from
@@ -11,8 +11,20 @@ modules). The machine's load is printed before and after: on a shared machine th
 ``--jobs`` ratio is bounded by the cores the other processes leave free.
 
 Targets (issue 13): ``--jobs 2`` >= 1.5x ``--jobs 1`` on wall time; first run's CPU <= 40 % of
-79 s; cached rerun < 1 s wall; ``ilc --help`` < 0.5 s wall (quiet machine). The two runs must
-produce the same artifacts (payloads compared with the case directory's name taken out).
+the run's when the issue was filed (79 s on the machine of that day); the report's CPU <= 20 % of
+its CPU then (34 s); cached rerun < 1 s wall; ``ilc --help`` < 0.5 s wall (quiet machine). The two
+runs must produce the same artifacts (payloads compared with the case directory's name taken out).
+
+The absolute figures of the issue were measured on another machine. ``--baseline PYTHON`` runs
+the code of that day on this machine in the same session, so the ratios compare like with like:
+PYTHON is an interpreter with that commit installed, e.g.
+
+    git worktree add /tmp/ilc-d38f623 d38f623
+    python -m venv /tmp/ilc-base && /tmp/ilc-base/bin/pip install /tmp/ilc-d38f623
+    python benchmarks/bench_pipeline.py --baseline /tmp/ilc-base/bin/python
+
+Its run is timed twice: with ``OPENBLAS_NUM_THREADS=1``, as its README told users to run it, and
+without (how ``ilc run`` ran when the variable was not set); the ratios use the first, the lower.
 """
 
 from __future__ import annotations
@@ -71,11 +83,29 @@ def load() -> str:
     return " ".join(f"{v:.2f}" for v in os.getloadavg())
 
 
+def baseline(python: Path, root: Path, case: str, env: dict) -> tuple[float, float]:
+    """CPU seconds of the baseline's first run (with one BLAS thread) and of its report stage alone."""
+    ilc = [str(python), "-m", "ilccli"]
+    out = root / "baseline"
+    cpus = {}
+    for label, run_env in (("OPENBLAS_NUM_THREADS=1", env),
+                           ("BLAS threads unset", {k: v for k, v in env.items() if k != "OPENBLAS_NUM_THREADS"})):
+        shutil.rmtree(out, ignore_errors=True)
+        # that day's ilc run knew the thesis case only, and took no case argument
+        wall, cpus[label] = timed([*ilc, "-q", "run", "--out", str(out)], run_env)
+        print(f"baseline ilc run {case} ({label}): {wall:.1f} s wall, {cpus[label]:.1f} s CPU (load now {load()})")
+    wall, report = timed([*ilc, "-q", "report", str(out)], env)
+    print(f"baseline ilc report: {wall:.1f} s wall, {report:.1f} s CPU")
+    return cpus["OPENBLAS_NUM_THREADS=1"], report
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--case", default="thesis")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--keep", type=Path, help="keep the case directories here")
+    parser.add_argument("--baseline", type=Path, metavar="PYTHON",
+                        help="an interpreter with the code of the issue's day installed (module docstring)")
     args = parser.parse_args()
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
     env.pop("PYTHONDONTWRITEBYTECODE", None)
@@ -86,6 +116,11 @@ def main() -> None:
     print(f"load average before: {load()} (cores: {os.cpu_count()})")
     helps = [timed([*ilc, "--help"], env)[0] for _ in range(5)]
     print(f"ilc --help: best {min(helps):.2f} s, median {sorted(helps)[2]:.2f} s wall (target < 0.5 s)")
+    reference_run, reference_report = 79.0, 34.0   # the issue's figures, another machine
+    if args.baseline is not None:
+        if args.case != "thesis":
+            parser.error("--baseline: the code of the issue's day runs the thesis case only")
+        reference_run, reference_report = baseline(args.baseline, root, args.case, env)
     results = {}
     for jobs in (1, args.jobs):
         out = root / f"jobs{jobs}"
@@ -95,7 +130,7 @@ def main() -> None:
               f"(load now {load()})")
     (w1, c1), (wn, cn) = results[1], results[args.jobs]
     print(f"--jobs {args.jobs} vs --jobs 1: wall ratio {w1 / wn:.2f}x (target >= 1.5x); first-run CPU {c1:.1f} s "
-          f"= {100 * c1 / 79:.0f} % of the 79 s measured for the issue (target <= 40 %)")
+          f"= {100 * c1 / reference_run:.0f} % of {reference_run:.1f} s (target <= 40 %)")
     cached = [timed([*ilc, "-q", "run", args.case, "--out", str(root / f"jobs{args.jobs}")], env)[0]
               for _ in range(3)]
     print(f"cached rerun: best {min(cached):.2f} s, median {sorted(cached)[1]:.2f} s wall (target < 1 s; the "
@@ -104,7 +139,7 @@ def main() -> None:
         print(f"  --jobs 1 stage {name:20s} {seconds:6.1f} s wall")
     wall, cpu = timed([*ilc, "-q", "report", str(root / "jobs1")], env)
     print(f"report stage alone (ilc report, same figures and tables): {wall:.1f} s wall, {cpu:.1f} s CPU "
-          f"= {100 * cpu / 34:.0f} % of the 34 s measured for the issue (target <= 20 %)")
+          f"= {100 * cpu / reference_report:.0f} % of {reference_report:.1f} s (target <= 20 %)")
     a, b = payloads(root / "jobs1"), payloads(root / f"jobs{args.jobs}")
     differ = sorted(k for k in a if a[k] != b.get(k))
     print(f"same run: {len(a)} artifacts compared, {len(differ)} differ{': ' + ', '.join(differ) if differ else ''}")
