@@ -7,15 +7,19 @@ A new stage's section is one more builder here: it reads its artifacts through `
 the artifact's file to ``layout._FILES``, or read ``case.outputs[stage]``), returns Sections of
 Paragraphs, Tables and Figures whose plots are :class:`~reports.document.Plot` jobs, and the
 HTML, the PDF, the contents and report.json follow.
+
+Studies (``ilc study``) are not stages of a case: their directories are named explicitly
+(``build_report(..., studies=[...])``, ``ilc report CASE_DIR --study DIR``) and each adds its
+section (:func:`reports.study.study_section`) before the provenance.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
-from ilcbase.artifacts import write_artifact
+from ilcbase.artifacts import read_artifact, write_artifact
 from ilcbase.errors import ArtifactError
 
 from .adaptive import adaptive_section
@@ -31,6 +35,7 @@ from .learning import learning_section
 from .pdf import PdfLayout, write_pdf
 from .performance import performance_section
 from .render import render_figures
+from .study import study_section
 from .summary import provenance_section, summary_section
 
 __all__ = ["ReportFiles", "SECTIONS", "build_document", "build_report"]
@@ -53,13 +58,31 @@ SECTIONS: tuple[Callable[[Case], list], ...] = (
 )
 
 
-def build_document(case_dir: str | Path) -> Document:
-    """The report of a case directory: what its run configured, from its artifacts alone."""
+def build_document(case_dir: str | Path, studies: Sequence[str | Path] = ()) -> Document:
+    """The report of a case directory: what its run configured, from its artifacts alone, and the
+    sections of the ``studies`` (directories holding an ``ilc study``'s ``study.json``)."""
     case = Case(Path(case_dir))
     if not case.root.is_dir():
         raise ArtifactError(f"report: case directory '{case.root}' not found")
-    sections = tuple(section for builder in SECTIONS for section in builder(case))
-    return Document(title=_title(case), subtitle=_subtitle(case), sections=sections)
+    sections = [section for builder in SECTIONS for section in builder(case)]
+    extra = _study_sections(studies)
+    if extra:
+        at = len(sections) - 1 if sections and sections[-1].anchor == "provenance" else len(sections)
+        sections[at:at] = extra
+    return Document(title=_title(case), subtitle=_subtitle(case), sections=tuple(sections))
+
+
+def _study_sections(studies: Sequence[str | Path]) -> list:
+    """One section per study directory, keyed ``study-<n>`` in the given order (names may repeat)."""
+    sections = []
+    for n, directory in enumerate(studies, start=1):
+        path = Path(directory)
+        path = path / "study.json" if path.is_dir() or path.suffix != ".json" else path
+        if not path.is_file():
+            raise ArtifactError(f"report: study '{directory}': no study.json there; expected the directory an "
+                                "`ilc study` wrote (its --out, default out/study-<name>)")
+        sections.append(study_section(read_artifact(path, "study").payload, key=f"study-{n}"))
+    return sections
 
 
 def _title(case: Case) -> str:
@@ -83,10 +106,12 @@ def _subtitle(case: Case) -> str:
     return text + "."
 
 
-def build_report(case_dir: str | Path, html: str | Path | None = None, pdf: str | Path | None = None) -> ReportFiles:
-    """Write ``report.html`` and ``report.pdf`` (default: in ``case_dir``); each figure is drawn once."""
+def build_report(case_dir: str | Path, html: str | Path | None = None, pdf: str | Path | None = None, *,
+                 studies: Sequence[str | Path] = ()) -> ReportFiles:
+    """Write ``report.html`` and ``report.pdf`` (default: in ``case_dir``); each figure is drawn once.
+    ``studies``: directories of ``ilc study`` runs whose sections the report adds."""
     case_dir = Path(case_dir)
-    document = build_document(case_dir)
+    document = build_document(case_dir, studies)
     svgs = render_figures(document)
     html_path = write_html(document, html or case_dir / "report.html", svgs)
     layout = write_pdf(document, pdf or case_dir / "report.pdf", svgs)

@@ -230,3 +230,48 @@ def test_a_monte_carlo_study_of_an_export_runs_the_exported_digital_loop(tmp_pat
     capsys.readouterr()
     assert main(["-q", "study", str(path), "--scheduler", "serial", "--out", str(tmp_path / "o2"), "--no-report"]) == 2
     assert "'settings.dt' = 0.002: the export" in capsys.readouterr().err
+
+
+IDENTIFY_ONLY = """
+[case]
+name = "small-case"
+stages = ["identify"]
+
+[links.link2]
+estimation = "ilcdata:link2-square.csv"
+validation = "ilcdata:link2-varying.csv"
+
+[identify]
+orders = "3:4"
+"""
+
+
+def test_ilc_report_adds_the_studies_named_by_study(serial_out, serial, tmp_path, capsys):
+    # A case's report with one study: the study's section (maps and table) before the provenance.
+    config = tmp_path / "case.toml"
+    config.write_text(IDENTIFY_ONLY)
+    case = tmp_path / "case"
+    assert main(["-q", "run", str(config), "--out", str(case)]) == 0
+    assert "study" not in (case / "report.html").read_text()
+    assert main(["-q", "report", str(case), "--study", str(serial_out)]) == 0
+    html = (case / "report.html").read_text()
+    assert 'id="study-1-mu"' in html and 'id="study-1-converged"' in html and 'id="study-1-table"' in html
+    for row in serial["table"]:
+        assert f"{row['mu']:.4g}" in html
+    index = read_artifact(case / "report.json", "report").payload
+    anchors = [s["anchor"] for s in index["sections"]]
+    assert anchors[-2:] == ["study-1", "provenance"]
+    assert index["sections"][-2]["figures"] == ["study-1-mu", "study-1-converged"]
+
+
+def test_ilc_report_refuses_a_study_directory_without_study_json(serial_out, tmp_path, capsys):
+    config = tmp_path / "case.toml"
+    config.write_text(IDENTIFY_ONLY)
+    case = tmp_path / "case"
+    assert main(["-q", "run", str(config), "--out", str(case)]) == 0
+    before = (case / "report.html").read_bytes()
+    capsys.readouterr()
+    assert main(["-q", "report", str(case), "--study", str(tmp_path / "nothing-here")]) == 2
+    err = capsys.readouterr().err
+    assert "study '" in err and "nothing-here" in err and "no study.json there" in err
+    assert (case / "report.html").read_bytes() == before   # the report is not touched
