@@ -89,11 +89,18 @@ def _title(case: Case) -> str:
     return case.config["case"].get("title") or f"ilc-toolkit report of '{case.config['case']['name']}'"
 
 
+# what the subtitle calls each link stage, in pipeline order
+_LINK_STAGES = {"identify": "closed-loop identification", "reduce": "model reduction",
+                "design": "robust ILC design by mu-synthesis", "export": "export", "simulate": "simulation"}
+
+
 def _subtitle(case: Case) -> str:
     parts = []
-    if case.config.get("links"):
-        parts.append("closed-loop identification, model reduction, robust ILC design by mu-synthesis, export and "
-                     "simulation")
+    links = case.config.get("links") or {}
+    ran = {stage for link in links.values() for stage in link.get("stages", _LINK_STAGES)}
+    named = [text for stage, text in _LINK_STAGES.items() if stage in ran]
+    if named:
+        parts.append(", ".join(named[:-1]) + (" and " if len(named) > 1 else "") + named[-1])
     if case.config.get("arm", {}).get("enabled"):
         designs = " and ".join(case.config["arm"].get("designs", ()))
         parts.append(f"the 2-DOF arm as the rig: MIMO identification, {designs} design, export, robust ILC on the "
