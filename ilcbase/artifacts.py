@@ -74,6 +74,8 @@ __all__ = [
     "decode_array",
     "encode_system",
     "decode_system",
+    "decode_polynomials",
+    "system_order",
     "jsonable",
 ]
 
@@ -576,6 +578,39 @@ def decode_system(record: Mapping[str, Any], where: str = "system") -> control.L
         )
     except (KeyError, ValueError, TypeError) as exc:
         raise ModelError(f"{where}: malformed {record['form']} record ({exc})") from exc
+
+
+def decode_polynomials(record: Mapping[str, Any], where: str = "system") -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator of a SISO transfer-function record, as :func:`decode_system`
+    gives them (``tf.num[0][0]``, ``tf.den[0][0]``: leading zeros removed), without building a
+    python-control object: a report that only prints coefficients need not load the library."""
+    if not isinstance(record, Mapping) or record.get("form") != "tf":
+        raise ModelError(f"{where}: expected a transfer-function record (form 'tf')")
+    try:
+        (num,), (den,) = record["num"], record["den"]
+        (num,), (den,) = num, den
+        num, den = np.asarray(num, float).ravel(), np.asarray(den, float).ravel()
+    except (KeyError, ValueError, TypeError) as exc:
+        raise ModelError(f"{where}: expected a SISO tf record with one numerator and denominator ({exc})") from exc
+    if not np.any(den):
+        raise ModelError(f"{where}: the denominator is zero")
+    return _leading_zeros_removed(num), _leading_zeros_removed(den)
+
+
+def _leading_zeros_removed(coefficients: np.ndarray) -> np.ndarray:
+    nonzero = np.flatnonzero(coefficients)
+    return coefficients[nonzero[0]:] if nonzero.size else coefficients[-1:] * 0.0
+
+
+def system_order(record: Mapping[str, Any], where: str = "system") -> int:
+    """The number of poles of a system record (``decode_system(record).poles().size``): the
+    states of an ss record, the denominator's degree of a SISO tf; read from the record."""
+    if isinstance(record, Mapping) and record.get("form") == "ss" and isinstance(record.get("nstates"), int):
+        return record["nstates"]
+    if isinstance(record, Mapping) and record.get("form") == "tf" and len(record.get("den", ())) == 1 \
+            and len(record["den"][0]) == 1:
+        return decode_polynomials(record, where)[1].size - 1
+    return int(decode_system(record, where).poles().size)   # MIMO tf: its common denominator
 
 
 def _encode_dt(dt):

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ilcbase.artifacts import decode_system
+from ilcbase.artifacts import decode_polynomials
 
 from .document import Paragraph, Section, Table
 from .layout import Case
@@ -84,9 +84,9 @@ def _identification_rows(case, name, n) -> list[Comparison]:
                                sel["order"] == order))
     nominal = case.artifact(name, "nominal")
     if nominal is not None:
-        tf = decode_system(nominal.payload["tf"])
+        tf_num, tf_den = decode_polynomials(nominal.payload["tf"], f"{name}: nominal model")
+        ours = np.sort(np.abs(np.roots(tf_den)))
         num, den, eq = REDUCED_MODELS[n]
-        ours = np.sort(np.abs(np.roots(np.asarray(tf.den[0][0], float))))
         theirs = np.sort(np.abs(np.roots(den)))
         worst = float(np.max(np.abs(ours - theirs) / theirs)) if ours.size == theirs.size else np.inf
         # poles, not coefficients: the tiny high-order numerator coefficients only place zeros far
@@ -94,7 +94,8 @@ def _identification_rows(case, name, n) -> list[Comparison]:
         rows.append(Comparison(f"{name}: reduced model pole magnitudes (rad/s)", eq,
                                ", ".join(f"{p:.4g}" for p in theirs), ", ".join(f"{p:.4g}" for p in ours),
                                "5 % on each (identified from records)", bool(worst <= 0.05)))
-        dc = float(np.real(tf.dcgain()))
+        at = 1.0 if nominal.payload["tf"].get("dt") else 0.0   # s = 0, or z = 1 for a discrete model
+        dc = float(np.polyval(tf_num, at) / np.polyval(tf_den, at))
         rows.append(Comparison(f"{name}: reduced model DC gain", eq, f"{REDUCED_DC_GAIN[n]:.5g}", f"{dc:.5g}",
                                "1 % (identified from records)", _relative(dc, REDUCED_DC_GAIN[n], 0.01)))
     return rows

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ilcbase.artifacts import decode_array, decode_system
+from ilcbase.artifacts import decode_array, decode_polynomials, system_order
 
 from .document import Figure, Paragraph, Plot, Section, Table
 from .figures import bode_figure, fit_figure
@@ -142,8 +142,7 @@ def reduction_section(case: Case) -> list[Section]:
     for name in links:
         nominal = case.artifact(name, "nominal")
         p, arrays = nominal.payload, nominal.arrays
-        tf = decode_system(p["tf"])
-        num, den = np.asarray(tf.num[0][0], float), np.asarray(tf.den[0][0], float)
+        num, den = decode_polynomials(p["tf"], f"{name}: nominal model")
         rows = [("this run", polynomial(num), polynomial(den), f"{_real(p['dc_reduced']):.5g}")]
         thesis = _thesis_link(case, name)
         if thesis:
@@ -196,7 +195,7 @@ def _lti_text(controller) -> str:
     elif text:
         form = f"{'C(z)' if discrete else 'C(s)'} = {text}"
     else:
-        form = f"of order {decode_system(controller['system']).poles().size}"
+        form = f"of order {system_order(controller['system'], 'controller')}"
     run = "run as it is" if discrete else f"{controller.get('discretization', 'tustin')} at the rig's sample time"
     return f"LTI {form}, {run}"
 

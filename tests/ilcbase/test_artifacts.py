@@ -7,12 +7,14 @@ import pytest
 from ilcbase.artifacts import (
     atomic_write,
     decode_array,
+    decode_polynomials,
     decode_system,
     encode_array,
     encode_system,
     read_artifact,
     read_system,
     sha256_file,
+    system_order,
     write_artifact,
 )
 from ilcbase.errors import ArtifactError, ModelError
@@ -100,6 +102,36 @@ def test_system_encoding_is_exact(sys):
             for j in range(sys.ninputs):
                 np.testing.assert_array_equal(back.num[i][j], sys.num[i][j])
                 np.testing.assert_array_equal(back.den[i][j], sys.den[i][j])
+
+
+@pytest.mark.parametrize("sys", [control.tf([0.0, 0.0, 3.0, 1.0], [0.0, 1.0, 64.89, 574.0, 412.9]),
+                                 control.tf([2.0], [1.0, 0.5], 0.004)])
+def test_polynomials_read_from_the_record_are_decode_systems(sys):
+    record = json.loads(json.dumps(encode_system(sys)))
+    record["num"][0][0] = [0.0, *record["num"][0][0]]   # a leading zero, as another writer may store it
+    num, den = decode_polynomials(record)
+    tf = decode_system(record)
+    np.testing.assert_array_equal(num, tf.num[0][0])
+    np.testing.assert_array_equal(den, tf.den[0][0])
+
+
+@pytest.mark.parametrize("sys", [
+    control.tf([1.0, 2.0], [1.0, 3.0, 2.0, 7.0]),
+    control.tf([[[1.0], [2.0, 1.0]]], [[[1.0, 0.3], [1.0, 2.0, 5.0]]]),
+    control.ss([[0.0, 1.0], [-2.0, -0.1]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.5]]),
+])
+def test_system_order_is_the_number_of_poles(sys):
+    assert system_order(json.loads(json.dumps(encode_system(sys)))) == sys.poles().size
+
+
+def test_polynomials_of_a_record_that_is_not_a_siso_tf_are_refused():
+    with pytest.raises(ModelError, match="controller: expected a transfer-function record"):
+        decode_polynomials(encode_system(control.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])), "controller")
+    mimo = encode_system(control.tf([[[1.0], [2.0]]], [[[1.0, 0.3], [1.0, 2.0]]]))
+    with pytest.raises(ModelError, match="plant: expected a SISO tf record"):
+        decode_polynomials(mimo, "plant")
+    with pytest.raises(ModelError, match="model: the denominator is zero"):
+        decode_polynomials({"form": "tf", "num": [[[1.0]]], "den": [[[0.0, 0.0]]]}, "model")
 
 
 def test_complex_array_encoding_is_exact():

@@ -276,3 +276,16 @@ def test_a_changed_weight_is_checked_again_on_a_cached_case(case, tmp_path, caps
     config.write_text(SMALL.read_text() + '\n[links.link2.design]\nw1 = "1/(s-1)"\n')
     assert main(["-q", "run", str(config), "--out", str(copy)]) == 2
     assert "w1" in capsys.readouterr().err
+
+
+def test_the_report_command_does_not_load_python_control_or_scipy(case, tmp_path):
+    # the report reads stored results: python-control and scipy behind it (about a second of
+    # CPU to import) are for computing them
+    from tests.ilccli.test_lazyimport import _probe
+
+    copy = tmp_path / "copy"
+    shutil.copytree(case, copy)
+    out, state = _probe("-q", "report", str(copy))
+    assert (copy / "report.pdf").stat().st_mtime_ns > (case / "report.pdf").stat().st_mtime_ns
+    assert not [m for m in state["ran"] if m.partition(".")[0] in ("control", "scipy")], state
+    assert state["control_ss"] is False
