@@ -148,6 +148,28 @@ def test_a_pool_of_processes_draws_the_same_figures(document, drawings):
         assert drawing.pdf == drawings[key].pdf
 
 
+def _failing_figure():
+    raise RuntimeError("this plot cannot be drawn")
+
+
+def test_the_collector_is_frozen_only_while_drawing(monkeypatch):
+    import gc
+
+    document = Document("t", "s", (Section("S", (Figure("f", Plot(_failing_figure), key="f"),)),))
+    frozen = []
+    original = Plot.draw
+
+    def seen(self):
+        frozen.append(gc.get_freeze_count())
+        return original(self)
+
+    monkeypatch.setattr(Plot, "draw", seen)
+    with pytest.raises(RuntimeError, match="cannot be drawn"):
+        render_figures(document, jobs=1)
+    assert frozen and frozen[0] > 1000   # the objects alive before drawing were frozen...
+    assert gc.get_freeze_count() == 0    # ...and are the collector's again, even after a failure
+
+
 def test_figures_have_no_minor_ticks_and_fixed_margins():
     w = np.logspace(-1, 3, 50)
     figure = Plot(bode_figure, (w, {"G": 1 / (1j * w + 1)}), {"title": "t"}).draw()
