@@ -379,17 +379,39 @@ class _Problem:
             hi += [math.log(self.hi)] * 2
         return np.array(lo), np.array(hi)
 
-    def refine(self, theta, order):
-        """Trust-region least squares (scipy's ``trf``) from ``theta`` on box-free coordinates.
-
-        Each bounded parameter is ``mid + half * tanh(phi)``, so the iterates stay inside the
-        box without the trust-region machinery of a bounded solver (several times faster).
-        The Jacobian is one compiled pass over :meth:`evaluate`'s intermediates.
-        """
+    def _box(self, order):
+        """``free, mid, half`` of the box-free coordinates: each bounded parameter is
+        ``mid + half * tanh(phi)``, the gain (unbounded) is ``phi`` itself."""
         lo, hi = self.bounds(order)
         free = ~np.isfinite(lo)
         lo, hi = np.where(free, -1.0, lo), np.where(free, 1.0, hi)
         mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        return free, mid, half
+
+    def _phi_of(self, theta, free, mid, half):
+        ratio = np.clip((theta - mid) / half, -1 + 1e-9, 1 - 1e-9)
+        return np.where(free, theta, np.arctanh(ratio))
+
+    def refine(self, theta, order):
+        """Levenberg-Marquardt (:mod:`robust._dfit_lm`) from ``theta`` on box-free coordinates.
+
+        Each bounded parameter is ``mid + half * tanh(phi)``, so the iterates stay inside the
+        box without the trust-region machinery of a bounded solver. Residual, Jacobian, step
+        and acceptance test are one compiled function; returns the parameters and the cost.
+        """
+        free, mid, half = self._box(order)
+        theta, cost, _, _ = _compiled_lm()(
+            self._phi_of(theta, free, mid, half), free, mid, half, self.w2, self.target, self.sqrt_w,
+            order // 2, bool(order % 2), _LM_EVALUATIONS * theta.size, _LM_TOL, _LM_TOL, _LM_GTOL)
+        return theta, float(cost)
+
+    def _refine_trf(self, theta, order):
+        """The same refinement by scipy's ``trf`` (the method before :meth:`refine`; kept to
+        compare against in the tests and ``benchmarks/bench_dfit.py``).
+
+        The Jacobian is one compiled pass over :meth:`evaluate`'s intermediates.
+        """
+        free, mid, half = self._box(order)
 
         def to_theta(phi):
             return np.where(free, phi, mid + half * np.tanh(phi))
@@ -416,8 +438,6 @@ class _Problem:
             _compiled_jacobian()(*quadratic, *first, self.sqrt_w, slope, out)
             return out
 
-        ratio = np.clip((theta - mid) / half, -1 + 1e-9, 1 - 1e-9)
-        phi = np.where(free, theta, np.arctanh(ratio))
         # Not MINPACK's lmder (leastsq, least_squares(method="lm")), although it is ~1.6x faster
         # here: given the same residuals and Jacobians at every point, its iterates differ from
         # one process to the next (issue 13: measured on scipy 1.17.1, the first differing step
@@ -426,8 +446,9 @@ class _Problem:
         # within _LM_TOL either way, but the D-K iteration and the order choice of a cover
         # amplify that difference into another controller. "trf" is numpy and LAPACK only, and
         # gives the same bits in every process.
-        sol = scipy.optimize.least_squares(fun, phi, jac=jac, method="trf", x_scale="jac", ftol=_LM_TOL, xtol=_LM_TOL,
-                                           gtol=_LM_GTOL, max_nfev=_LM_EVALUATIONS * theta.size)
+        sol = scipy.optimize.least_squares(fun, self._phi_of(theta, free, mid, half), jac=jac, method="trf",
+                                           x_scale="jac", ftol=_LM_TOL, xtol=_LM_TOL, gtol=_LM_GTOL,
+                                           max_nfev=_LM_EVALUATIONS * theta.size)
         return to_theta(sol.x), float(0.5 * np.dot(sol.fun, sol.fun))
 
     def extend(self, theta, order):
@@ -496,6 +517,15 @@ def _weighted_jacobian(wn2, a, b2, Q, r2, shifted, sqrt_w, slope, jac):
 
 _NO_QUADRATIC = (np.empty((1, 0)), np.empty((0, 0)), np.empty((0, 0)), np.empty((0, 0)))
 _NO_FIRST = (np.empty((1, 2)), np.empty((0, 2)))
+
+
+@functools.cache
+def _compiled_lm():
+    """:func:`robust._dfit_lm._levenberg_marquardt`, imported (numba loads, ~0.5 s, and
+    compiles or reads its cache) on the first fit, not on import."""
+    from ._dfit_lm import _levenberg_marquardt
+
+    return _levenberg_marquardt
 
 
 @functools.cache
