@@ -155,7 +155,8 @@ def _damped_step(R, qtr, lam, aug, rhs, step):
 
 
 @_jit
-def _levenberg_marquardt(phi0, free, mid, half, w2, target, sqrt_w, npairs, odd, max_nfev, ftol, xtol, gtol):
+def _levenberg_marquardt(phi0, free, mid, half, w2, target, sqrt_w, npairs, odd, max_nfev, ftol, xtol, gtol,
+                         max_step):
     """Refine ``phi0``; returns (theta, cost, residual evaluations, status).
 
     status: 1 gradient test, 2 ftol, 3 xtol, 4 both, 0 evaluation budget spent.
@@ -198,10 +199,18 @@ def _levenberg_marquardt(phi0, free, mid, half, w2, target, sqrt_w, npairs, odd,
                 R[i, j] = jac[i, j]
         while nfev < max_nfev:
             _damped_step(R, qtr, lam, aug, rhs, step)
-            step_norm2, phi_norm2, gain = 0.0, 0.0, 0.0
+            descent, damping, longest = 0.0, 0.0, 0.0
             for j in range(n):
-                gain += step[j] * (lam * step[j] - grad[j])
+                descent -= step[j] * grad[j]
+                damping += lam * step[j] * step[j]
                 step[j] /= scale[j] if scale[j] > 0.0 else 1.0
+                longest = max(longest, abs(step[j]))
+            t = min(1.0, max_step / longest) if longest > 0.0 else 1.0
+            # twice the model's reduction along t p: ||J_s p||^2 = descent - damping for the LM step
+            gain = t * (2.0 - t) * descent + t * t * damping
+            step_norm2, phi_norm2 = 0.0, 0.0
+            for j in range(n):
+                step[j] *= t
                 trial[j] = phi[j] + step[j]
                 step_norm2 += step[j] * step[j]
                 phi_norm2 += phi[j] * phi[j]
@@ -210,8 +219,9 @@ def _levenberg_marquardt(phi0, free, mid, half, w2, target, sqrt_w, npairs, odd,
             nfev += 1
             reduction = cost - trial_cost if math.isfinite(trial_cost) else -1.0
             ratio = reduction / (0.5 * gain) if gain > 0.0 else 0.0
-            small_reduction = reduction < ftol * cost and ratio > 0.25
-            small_step = math.sqrt(step_norm2) < xtol * (xtol + math.sqrt(phi_norm2))
+            # a shortened step is no LM step: no convergence can be read from it
+            small_reduction = reduction < ftol * cost and ratio > 0.25 and t == 1.0
+            small_step = math.sqrt(step_norm2) < xtol * (xtol + math.sqrt(phi_norm2)) and t == 1.0
             status = 4 if small_reduction and small_step else 2 if small_reduction else 3 if small_step else 0
             if reduction > 0.0:
                 phi, trial = trial, phi

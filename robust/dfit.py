@@ -46,6 +46,7 @@ _VF_ITERATIONS = 8
 _LM_TOL = 1e-7   # relative change of cost and parameters at which a refinement stops
 _LM_GTOL = 1e-8  # gradient test (least_squares' default)
 _LM_EVALUATIONS = 30   # per parameter: flat directions (near-cancelling pairs) make LM crawl
+_LM_MAX_STEP = 3.0     # longest LM step in a box-free coordinate (tanh(3) = 0.995: the box's width)
 _PHASE_STEP, _PHASE_PAD = 0.02, 6.0    # grid step and flat extension (in ln w) of the phase integral
 
 
@@ -402,7 +403,7 @@ class _Problem:
         free, mid, half = self._box(order)
         theta, cost, _, _ = _compiled_lm()(
             self._phi_of(theta, free, mid, half), free, mid, half, self.w2, self.target, self.sqrt_w,
-            order // 2, bool(order % 2), _LM_EVALUATIONS * theta.size, _LM_TOL, _LM_TOL, _LM_GTOL)
+            order // 2, bool(order % 2), _LM_EVALUATIONS * theta.size, _LM_TOL, _LM_TOL, _LM_GTOL, _LM_MAX_STEP)
         return theta, float(cost)
 
     def _refine_trf(self, theta, order):
