@@ -13,7 +13,12 @@ ratio of actual to predicted reduction (Nielsen 1999: ``lambda *= max(1/3, 1 - (
 after a success, doubling factors after a failure). The tests for stopping are scipy's
 ``least_squares`` ones (relative reduction below ``ftol`` with ratio > 1/4, relative step
 below ``xtol``), with MINPACK's scale-free gradient test (the cosine between the residual and
-any Jacobian column below ``gtol``) and a budget of residual evaluations.
+any Jacobian column below ``gtol``) and a budget of residual evaluations. One safeguard of our
+own: a step longer than ``max_step`` in any coordinate is shortened to it (the model's
+reduction recomputed along the shorter step), and no convergence is concluded from a shortened
+step. A coordinate near its box's edge (``tanh`` saturated: a start on a damping bound) has a
+Jacobian column near zero, so its scaled step is enormous; unshortened, such a step ended the
+refinement through the ``xtol`` test far from the minimum.
 
 Why a kernel of our own: scipy's ``trf`` spends most of its time in Python overhead and an
 SVD per iteration on problems of ~20 parameters, and MINPACK's ``lmder`` is fast but not

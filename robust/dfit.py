@@ -9,8 +9,9 @@ on the log magnitude alone: a weighted nonlinear least-squares problem over
              * [(s + a) / (s + b)]          (one first-order factor when the order is odd),
 
 with every ``w, z, v, x, a, b > 0``, so the fit is stable, minimum phase and biproper by
-construction (a quadratic with positive coefficients is Hurwitz), solved by a trust-region
-least-squares method on box-free coordinates. Each order refines several starts and keeps the best: the previous
+construction (a quadratic with positive coefficients is Hurwitz), solved by Levenberg-Marquardt
+(Moré 1978; compiled in one piece, :mod:`robust._dfit_lm`) on box-free coordinates. Each order
+refines several starts and keeps the best: the previous
 order's fit with one pole-zero pair added where the residual is worst (greedy continuation;
 one candidate is the cancelling pair that reproduces the previous fit, so the cost never grows
 with the order), a vector fit (Gustavsen & Semlyen 1999) of the minimum-phase response whose
@@ -44,7 +45,7 @@ _MAX_AUTO_ORDER = 8
 _WARM_PREFERENCE = 1.0 / 0.9
 _VF_ITERATIONS = 8
 _LM_TOL = 1e-7   # relative change of cost and parameters at which a refinement stops
-_LM_GTOL = 1e-8  # gradient test (least_squares' default)
+_LM_GTOL = 1e-8  # gradient test: cosine between the residual and any Jacobian column (MINPACK's)
 _LM_EVALUATIONS = 30   # per parameter: flat directions (near-cancelling pairs) make LM crawl
 _LM_MAX_STEP = 3.0     # longest LM step in a box-free coordinate (tanh(3) = 0.995: the box's width)
 _PHASE_STEP, _PHASE_PAD = 0.02, 6.0    # grid step and flat extension (in ln w) of the phase integral
@@ -397,8 +398,12 @@ class _Problem:
         """Levenberg-Marquardt (:mod:`robust._dfit_lm`) from ``theta`` on box-free coordinates.
 
         Each bounded parameter is ``mid + half * tanh(phi)``, so the iterates stay inside the
-        box without the trust-region machinery of a bounded solver. Residual, Jacobian, step
-        and acceptance test are one compiled function; returns the parameters and the cost.
+        box without the machinery of a bounded solver. Residual, Jacobian, step and acceptance
+        test are one compiled function of plain arithmetic, so the same start gives the same
+        bits in every process (the D-K iteration and a cover's order choice amplify any
+        difference into another controller); returns the parameters and the cost.
+        On the pipeline's refine calls it is ~5x faster than scipy's ``trf`` and ends lower in
+        aggregate (``benchmarks/bench_dfit.py``).
         """
         free, mid, half = self._box(order)
         theta, cost, _, _ = _compiled_lm()(

@@ -139,10 +139,12 @@ def _true_theta(problem, zeros, poles, gain):
                            order), order
 
 
+# Inside the parametrization's box: the real root pairs (-1, -80) and (-0.05, -3) have damping
+# 4.5 and 3.9 <= _ZETA_MAX = 10.
 KNOWN = [([-2.0], [-40.0], 0.5),
          ([-0.3 + 2j, -0.3 - 2j], [-5.0, -60.0], 3.0),
          ([-300, -5, -0.1], [-30 + 40j, -30 - 40j, -0.02], 2.0),
-         ([-1.0, -20 + 5j, -20 - 5j, -800.0], [-0.05, -3.0, -100 + 300j, -100 - 300j], 0.2)]
+         ([-1.0, -20 + 5j, -20 - 5j, -80.0], [-0.05, -3.0, -100 + 300j, -100 - 300j], 0.2)]
 
 
 @pytest.mark.parametrize("zeros, poles, gain", KNOWN)
