@@ -65,21 +65,30 @@ def _parameters(phi, free, mid, half, theta, slope):
 
 
 @_jit
+def _squares(theta, npairs):
+    """w_n^2 and 4 zeta^2 w_n^2 of each quadratic (b^2 = the latter times w^2)."""
+    wn2, b2w = np.empty(2 * npairs), np.empty(2 * npairs)
+    for k in range(2 * npairs):
+        wn2[k] = math.exp(2.0 * theta[1 + 2 * k])
+        b2w[k] = 4.0 * math.exp(2.0 * theta[2 + 2 * k]) * wn2[k]
+    return wn2, b2w
+
+
+@_jit
 def _residual(theta, w2, target, sqrt_w, npairs, odd, res):
     """Weighted log-magnitude residual into ``res``; returns half its squared norm."""
     n = theta.size
+    wn2, b2w = _squares(theta, npairs)
+    rz, rp = (math.exp(2.0 * theta[n - 2]), math.exp(2.0 * theta[n - 1])) if odd else (0.0, 0.0)
     cost = 0.0
     for i in range(w2.size):
         value = theta[0]
         for k in range(2 * npairs):
             sign = 1.0 - 2.0 * (k % 2)
-            wn2 = math.exp(2.0 * theta[1 + 2 * k])
-            zeta2 = math.exp(2.0 * theta[2 + 2 * k])
-            a = wn2 - w2[i]
-            value += sign * 0.5 * math.log(a * a + 4.0 * zeta2 * wn2 * w2[i])
+            a = wn2[k] - w2[i]
+            value += sign * 0.5 * math.log(a * a + b2w[k] * w2[i])
         if odd:
-            value += 0.5 * (math.log(w2[i] + math.exp(2.0 * theta[n - 2]))
-                            - math.log(w2[i] + math.exp(2.0 * theta[n - 1])))
+            value += 0.5 * (math.log(w2[i] + rz) - math.log(w2[i] + rp))
         res[i] = sqrt_w[i] * (value - target[i])
         cost += res[i] * res[i]
     return 0.5 * cost
@@ -90,19 +99,18 @@ def _jacobian(theta, slope, w2, sqrt_w, npairs, odd, jac):
     """d res / d phi into ``jac``: d ln|quadratic| / d ln w_n = (2 a w_n^2 + b^2) / Q,
     d / d ln zeta = b^2 / Q (+ for zeros, - for poles), d ln|s + r| / d ln r = r^2 / (w^2 + r^2)."""
     n = theta.size
+    wn2, b2w = _squares(theta, npairs)
+    rz, rp = (math.exp(2.0 * theta[n - 2]), math.exp(2.0 * theta[n - 1])) if odd else (0.0, 0.0)
     for i in range(w2.size):
         jac[i, 0] = sqrt_w[i] * slope[0]
         for k in range(2 * npairs):
             sign = 1.0 - 2.0 * (k % 2)
-            wn2 = math.exp(2.0 * theta[1 + 2 * k])
-            zeta2 = math.exp(2.0 * theta[2 + 2 * k])
-            a = wn2 - w2[i]
-            b2 = 4.0 * zeta2 * wn2 * w2[i]
+            a = wn2[k] - w2[i]
+            b2 = b2w[k] * w2[i]
             scaled = sqrt_w[i] * sign / (a * a + b2)
-            jac[i, 1 + 2 * k] = scaled * (2.0 * a * wn2 + b2) * slope[1 + 2 * k]
+            jac[i, 1 + 2 * k] = scaled * (2.0 * a * wn2[k] + b2) * slope[1 + 2 * k]
             jac[i, 2 + 2 * k] = scaled * b2 * slope[2 + 2 * k]
         if odd:
-            rz, rp = math.exp(2.0 * theta[n - 2]), math.exp(2.0 * theta[n - 1])
             jac[i, n - 2] = sqrt_w[i] * rz / (w2[i] + rz) * slope[n - 2]
             jac[i, n - 1] = -sqrt_w[i] * rp / (w2[i] + rp) * slope[n - 1]
 
