@@ -391,6 +391,7 @@ class _Problem:
         return free, mid, half
 
     def _phi_of(self, theta, free, mid, half):
+        """Box-free coordinates of ``theta`` (a parameter on its bound just inside it)."""
         ratio = np.clip((theta - mid) / half, -1 + 1e-9, 1 - 1e-9)
         return np.where(free, theta, np.arctanh(ratio))
 

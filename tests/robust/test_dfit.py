@@ -105,7 +105,7 @@ def test_warm_starts_keep_fits_of_similar_data_close():
 
 
 def test_compiled_jacobian_is_the_derivative_of_the_log_magnitude():
-    # The LM refinement's Jacobian (one compiled pass) against central differences of ln|d|,
+    # The trf refinement's Jacobian (one compiled pass) against central differences of ln|d|,
     # for a first-order factor alone, a quadratic pair alone, and both. Step 1e-6 in the log
     # parameters: truncation ~1e-12, rounding ~1e-16 * |ln d| / 1e-6 ~ 1e-9 -> atol 1e-7.
     from robust.dfit import _NO_FIRST, _NO_QUADRATIC, _compiled_jacobian, _Problem
