@@ -9,8 +9,9 @@ on the log magnitude alone: a weighted nonlinear least-squares problem over
              * [(s + a) / (s + b)]          (one first-order factor when the order is odd),
 
 with every ``w, z, v, x, a, b > 0``, so the fit is stable, minimum phase and biproper by
-construction (a quadratic with positive coefficients is Hurwitz), solved by a trust-region
-least-squares method on box-free coordinates. Each order refines several starts and keeps the best: the previous
+construction (a quadratic with positive coefficients is Hurwitz), solved by Levenberg-Marquardt
+(Moré 1978; compiled in one piece, :mod:`robust._dfit_lm`) on box-free coordinates. Each order
+refines several starts and keeps the best: the previous
 order's fit with one pole-zero pair added where the residual is worst (greedy continuation;
 one candidate is the cancelling pair that reproduces the previous fit, so the cost never grows
 with the order), a vector fit (Gustavsen & Semlyen 1999) of the minimum-phase response whose
@@ -44,8 +45,9 @@ _MAX_AUTO_ORDER = 8
 _WARM_PREFERENCE = 1.0 / 0.9
 _VF_ITERATIONS = 8
 _LM_TOL = 1e-7   # relative change of cost and parameters at which a refinement stops
-_LM_GTOL = 1e-8  # gradient test (least_squares' default)
+_LM_GTOL = 1e-8  # gradient test: cosine between the residual and any Jacobian column (MINPACK's)
 _LM_EVALUATIONS = 30   # per parameter: flat directions (near-cancelling pairs) make LM crawl
+_LM_MAX_STEP = 3.0     # longest LM step in a box-free coordinate (tanh(3) = 0.995: the box's width)
 _PHASE_STEP, _PHASE_PAD = 0.02, 6.0    # grid step and flat extension (in ln w) of the phase integral
 
 
@@ -379,17 +381,44 @@ class _Problem:
             hi += [math.log(self.hi)] * 2
         return np.array(lo), np.array(hi)
 
-    def refine(self, theta, order):
-        """Trust-region least squares (scipy's ``trf``) from ``theta`` on box-free coordinates.
-
-        Each bounded parameter is ``mid + half * tanh(phi)``, so the iterates stay inside the
-        box without the trust-region machinery of a bounded solver (several times faster).
-        The Jacobian is one compiled pass over :meth:`evaluate`'s intermediates.
-        """
+    def _box(self, order):
+        """``free, mid, half`` of the box-free coordinates: each bounded parameter is
+        ``mid + half * tanh(phi)``, the gain (unbounded) is ``phi`` itself."""
         lo, hi = self.bounds(order)
         free = ~np.isfinite(lo)
         lo, hi = np.where(free, -1.0, lo), np.where(free, 1.0, hi)
         mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        return free, mid, half
+
+    def _phi_of(self, theta, free, mid, half):
+        """Box-free coordinates of ``theta`` (a parameter on its bound just inside it)."""
+        ratio = np.clip((theta - mid) / half, -1 + 1e-9, 1 - 1e-9)
+        return np.where(free, theta, np.arctanh(ratio))
+
+    def refine(self, theta, order):
+        """Levenberg-Marquardt (:mod:`robust._dfit_lm`) from ``theta`` on box-free coordinates.
+
+        Each bounded parameter is ``mid + half * tanh(phi)``, so the iterates stay inside the
+        box without the machinery of a bounded solver. Residual, Jacobian, step and acceptance
+        test are one compiled function of plain arithmetic, so the same start gives the same
+        bits in every process (the D-K iteration and a cover's order choice amplify any
+        difference into another controller); returns the parameters and the cost.
+        On the pipeline's refine calls it is ~5x faster than scipy's ``trf`` and ends lower in
+        aggregate (``benchmarks/bench_dfit.py``).
+        """
+        free, mid, half = self._box(order)
+        theta, cost, _, _ = _compiled_lm()(
+            self._phi_of(theta, free, mid, half), free, mid, half, self.w2, self.target, self.sqrt_w,
+            order // 2, bool(order % 2), _LM_EVALUATIONS * theta.size, _LM_TOL, _LM_TOL, _LM_GTOL, _LM_MAX_STEP)
+        return theta, float(cost)
+
+    def _refine_trf(self, theta, order):
+        """The same refinement by scipy's ``trf`` (the method before :meth:`refine`; kept to
+        compare against in the tests and ``benchmarks/bench_dfit.py``).
+
+        The Jacobian is one compiled pass over :meth:`evaluate`'s intermediates.
+        """
+        free, mid, half = self._box(order)
 
         def to_theta(phi):
             return np.where(free, phi, mid + half * np.tanh(phi))
@@ -416,8 +445,6 @@ class _Problem:
             _compiled_jacobian()(*quadratic, *first, self.sqrt_w, slope, out)
             return out
 
-        ratio = np.clip((theta - mid) / half, -1 + 1e-9, 1 - 1e-9)
-        phi = np.where(free, theta, np.arctanh(ratio))
         # Not MINPACK's lmder (leastsq, least_squares(method="lm")), although it is ~1.6x faster
         # here: given the same residuals and Jacobians at every point, its iterates differ from
         # one process to the next (issue 13: measured on scipy 1.17.1, the first differing step
@@ -426,8 +453,9 @@ class _Problem:
         # within _LM_TOL either way, but the D-K iteration and the order choice of a cover
         # amplify that difference into another controller. "trf" is numpy and LAPACK only, and
         # gives the same bits in every process.
-        sol = scipy.optimize.least_squares(fun, phi, jac=jac, method="trf", x_scale="jac", ftol=_LM_TOL, xtol=_LM_TOL,
-                                           gtol=_LM_GTOL, max_nfev=_LM_EVALUATIONS * theta.size)
+        sol = scipy.optimize.least_squares(fun, self._phi_of(theta, free, mid, half), jac=jac, method="trf",
+                                           x_scale="jac", ftol=_LM_TOL, xtol=_LM_TOL, gtol=_LM_GTOL,
+                                           max_nfev=_LM_EVALUATIONS * theta.size)
         return to_theta(sol.x), float(0.5 * np.dot(sol.fun, sol.fun))
 
     def extend(self, theta, order):
@@ -496,6 +524,15 @@ def _weighted_jacobian(wn2, a, b2, Q, r2, shifted, sqrt_w, slope, jac):
 
 _NO_QUADRATIC = (np.empty((1, 0)), np.empty((0, 0)), np.empty((0, 0)), np.empty((0, 0)))
 _NO_FIRST = (np.empty((1, 2)), np.empty((0, 2)))
+
+
+@functools.cache
+def _compiled_lm():
+    """:func:`robust._dfit_lm._levenberg_marquardt`, imported (numba loads, ~0.5 s, and
+    compiles or reads its cache) on the first fit, not on import."""
+    from ._dfit_lm import _levenberg_marquardt
+
+    return _levenberg_marquardt
 
 
 @functools.cache
