@@ -2,7 +2,7 @@
 
 Run by hand on a quiet machine::
 
-    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_trials.py [--part long|mc|all] [--samples 1000000]
+    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_trials.py [--part long|mc|rig|all] [--samples 1000000]
         [--trials 30] [--draws 200]
 
 Long records (issue 13 item 6): the thesis run (Delta = 0.5, W1 = 1/(0.09 s + 1), 4 ms) on a
@@ -23,6 +23,12 @@ artifact (a run's ``link2/export/export.json``: what ``ilc run`` draws 200 times
 ``method="fft"`` (today) against the default (``"batch"``: the draws' trials vectorized), CPU
 time of each in this process, and the largest difference of the RMS histories
 and contraction peaks, relative.
+
+Rig trial (``--part rig``): one trial of the digital loop with the rig's effects (quantization
+0.01 deg, noise 0.02 deg, saturation 10 V; 5,001 samples, the thesis controller at 4 ms and
+Delta = 0.5), the Python reference loop against the compiled kernel (``ilc.rig_trial``,
+``kernel="python"`` / ``"compiled"``), CPU per trial of each in this process, and whether the
+samples are identical (they do the same operations in the same order).
 """
 
 from __future__ import annotations
@@ -122,12 +128,36 @@ def mc_part(draws: int, export) -> None:
           f"{old.fraction_converged:.3f}); max relative difference: RMS {diff:.2e}, contraction peak {peak:.2e}")
 
 
+def rig_part(repeats: int = 5) -> None:
+    from ilc import rig_trial
+    from ilc.sampled import RigEffects, digital_loop
+    from robust import discretize
+
+    Gn, C, W2, _ = _thesis()
+    dt = 0.004
+    yd = 100.0 * np.sin(0.1571 * dt * np.arange(5001))
+    loop = digital_loop((1 + 0.5 * W2) * Gn, discretize(C, dt).implementation, dt, yd.size)
+    effects = RigEffects(quantization=0.01, noise=0.02, saturation=10.0)
+    rng = np.random.default_rng(0)
+    V, noise = 2.0 * rng.standard_normal(yd.size), 0.02 * rng.standard_normal(yd.size)
+    rig_trial(loop, yd[:10], V[:10], effects, noise[:10])   # load the kernel: not timed
+    cpu, out = {}, {}
+    for kernel in ("python", "compiled"):
+        start = time.process_time()
+        for _ in range(repeats):
+            out[kernel] = rig_trial(loop, yd, V, effects, noise, kernel=kernel)
+        cpu[kernel] = (time.process_time() - start) / repeats
+    same = all(np.array_equal(a, b) for a, b in zip(out["python"], out["compiled"]))
+    print(f"  python loop {cpu['python'] * 1e3:.1f} ms CPU per trial; compiled {cpu['compiled'] * 1e3:.2f} ms; "
+          f"ratio {cpu['python'] / cpu['compiled']:.0f}x; samples identical: {same}")
+
+
 def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
         child(sys.argv[2], int(sys.argv[3]), int(sys.argv[4]))
         return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--part", choices=("long", "mc", "all"), default="all")
+    parser.add_argument("--part", choices=("long", "mc", "rig", "all"), default="all")
     parser.add_argument("--samples", type=int, default=1_000_000, help="samples of the long record")
     parser.add_argument("--trials", type=int, default=30, help="trials of the long record")
     parser.add_argument("--draws", type=int, default=200, help="Monte Carlo draws")
@@ -143,6 +173,9 @@ def main() -> None:
         print(f"Monte Carlo of {args.export or 'the thesis controller at 4 ms'}: {args.draws} draws, sampled set, "
               "30 trials x 5001 samples")
         mc_part(args.draws, args.export)
+    if args.part in ("rig", "all"):
+        print("rig trial: 5001 samples, quantization 0.01 deg, noise 0.02 deg, saturation 10 V")
+        rig_part()
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-"""Compiled kernels of the arm simulations: the RK4 arm step and the adaptive ILC trial.
+"""Compiled kernels of the simulations: the RK4 arm step, the adaptive ILC trial, the rig's trial.
 
 The adaptive ILC integrates the actuator-level arm (:mod:`ilc.actuated_arm`) by RK4 at 1 ms
 under a 4 ms hold: 80,000 model evaluations per 20 s trial, millions per run. In Python
@@ -8,7 +8,8 @@ floats that loop is where the time goes; these are the same loops compiled by nu
 Same arithmetic as the reference, operation by operation and in the same order: numba does
 not reassociate or fuse floating-point operations unless ``fastmath`` is asked for (it is
 not), and ``math.cos``/``math.sin`` go to the same C library as Python's, so the kernels
-reproduce the Python loops to rounding (the tests check 1e-12 per step, 1e-9 per run).
+reproduce the Python loops to rounding (the tests check 1e-12 per step, 1e-9 per run). The
+rig's trial has no transcendental call, so its kernel and its reference agree bit for bit.
 
 Everything that describes an arm or a run is an argument, not a compile-time constant: the
 arm as :meth:`ActuatedArm.parameter_vector` (layout ``PARAMETER_LAYOUT``), step size and
@@ -31,7 +32,8 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["arm_acceleration", "arm_step", "arm_response", "adaptive_trial", "arm_loop_trial", "state_space_response"]
+__all__ = ["arm_acceleration", "arm_step", "arm_response", "adaptive_trial", "arm_loop_trial", "state_space_response",
+           "rig_trial"]
 
 _R2D = 180.0 / math.pi
 
@@ -268,3 +270,39 @@ def state_space_response(A, B, C, D, u, x0, y):
         for i in range(p):
             y[k, i] = out[i]
         x[:] = nxt
+
+
+@_jit
+def rig_trial(advance, reference, learned, noise, dg, dk, q, limit, errors, applied):
+    """One trial of the digital loop with the rig's effects; the compiled twin of
+    ``ilc.sampled._rig_loop`` (see :func:`ilc.sampled.rig_trial` for the loop's equations).
+
+    ``advance`` (n + 4, n + 2): the one-step map of z = [x_G; x_K; u; e_seen] and, in its last
+    two rows, (C_G x_G, C_K x_K) of the next step; ``reference``, ``learned``, ``noise`` (N,);
+    ``dg``, ``dk``: the plant's and the controller's feedthrough; ``q`` > 0: encoder resolution;
+    ``limit``: DAC limit (inf: none). Writes the errors and the applied commands (N,). Each row
+    of the product is summed left to right, as the reference does.
+    """
+    rows, n = advance.shape[0], advance.shape[1] - 2
+    z = np.zeros(n + 2)
+    out = np.empty(rows)
+    plant_free = free = 0.0
+    for i in range(reference.shape[0]):
+        yd, v = reference[i], learned[i]
+        reading = plant_free + noise[i]
+        if dg != 0.0:
+            u0 = (free + dk * (yd - reading) + v) / (1.0 + dk * dg)
+            reading += dg * min(max(u0, -limit), limit)
+        if q != 0.0:
+            reading = q * round(reading / q)
+        seen = yd - reading
+        u = min(max(free + dk * seen + v, -limit), limit)
+        errors[i], applied[i] = yd - (plant_free + dg * u), u
+        z[n], z[n + 1] = u, seen
+        for r in range(rows):
+            acc = 0.0
+            for j in range(n + 2):
+                acc += advance[r, j] * z[j]
+            out[r] = acc
+        z[:] = out[:n + 2]
+        plant_free, free = out[n + 2], out[n + 3]

@@ -16,7 +16,8 @@ samples: the plant between the DAC's zero-order hold and the encoder's sampler i
 equivalent, and only the samples of y_d matter (:func:`digital_loop`). With the rig's
 nonlinearities, encoder quantization, measurement noise and command saturation
 (:class:`RigEffects`), the loop is simulated sample by sample by the same state-space
-recursions (:func:`rig_trial`).
+recursions (:func:`rig_trial`, a compiled loop: a reading is rounded, so a trial is no
+convolution).
 
 Long records (``method="recursive"``): the convolution needs the horizon's Markov parameters and
 their spectrum (two n x 2 arrays per loop, an FFT of 2n points per trial), which at 10^6 samples
@@ -54,6 +55,7 @@ __all__ = [
 
 HOLDS = ("zoh", "foh")
 METHODS = ("fft", "recursive")
+RIG_KERNELS = ("compiled", "python")
 
 
 @dataclass(frozen=True)
@@ -424,7 +426,7 @@ class RigEffects:
 
 
 def rig_trial(loop: SampledLoop, reference: np.ndarray, learned: np.ndarray, effects: RigEffects,
-              noise: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+              noise: np.ndarray | None = None, *, kernel: str = "compiled") -> tuple[np.ndarray, np.ndarray]:
     """One trial of a digital loop with the rig's nonlinearities, sample by sample.
 
     At sample n the encoder reads m = q(y + noise) (q: rounding to ``quantization``), the
@@ -434,44 +436,62 @@ def rig_trial(loop: SampledLoop, reference: np.ndarray, learned: np.ndarray, eff
     (u = sat(b - D_C D_G u) has one solution when 1 + D_C D_G > 0), and the rounding is then
     applied to that consistent reading, so its effect on u is below |D_C D_G| of a count.
 
+    ``kernel``: "compiled" (:func:`ilc._kernels.rig_trial`) or "python", the reference loop.
+    Both do the same floating-point operations in the same order (each row of the one-step
+    product summed left to right), so they give the same samples bit for bit, quantized
+    readings included: a reading on the edge of a count is rounded the same way by both.
+
     Returns
     -------
     (e, u) : ndarray, ndarray
         The tracking error y_d - y of the true (noise-free) output, and the applied command.
     """
+    check_choice(kernel, "kernel", RIG_KERNELS)
     if not loop.digital:
         raise ModelError("rig effects need a digital loop (a discrete controller): see digital_loop")
     Gd, K = loop.parts
     step, read = _rig_matrices(Gd, K)
-    n = step.shape[0] - 2
-    dg, dk = float(Gd.D[0, 0]), float(K.D[0, 0])
-    q, limit = effects.quantization, effects.saturation
-    noise = np.zeros(reference.size) if noise is None else noise
-    errors, applied = [], []
     # z = [plant state; controller state; this sample's command; controller input]; one matrix
     # product per sample gives the next z and its (C_G x_G, C_K x_K): the recursion is the
     # cost of a trial
-    advance = np.vstack([step, read @ step])
-    z, plant_free, free = np.zeros(n + 2), 0.0, 0.0
-    dot = np.dot
-    for yd, v, w in zip(reference.tolist(), learned.tolist(), noise.tolist()):
+    advance = np.ascontiguousarray(np.vstack([step, read @ step]))
+    reference, learned = (np.ascontiguousarray(x, dtype=float) for x in (reference, learned))
+    noise = np.zeros(reference.size) if noise is None else np.ascontiguousarray(noise, dtype=float)
+    options = (float(Gd.D[0, 0]), float(K.D[0, 0]), effects.quantization or 0.0,
+               math.inf if effects.saturation is None else float(effects.saturation))
+    errors, applied = np.empty(reference.size), np.empty(reference.size)
+    if kernel == "python":
+        _rig_loop(advance, reference, learned, noise, *options, errors, applied)
+    else:
+        from ._kernels import rig_trial as compiled   # numba: imported only where a rig trial runs
+
+        compiled(advance, reference, learned, noise, *options, errors, applied)
+    return errors, applied
+
+
+def _rig_loop(advance, reference, learned, noise, dg, dk, q, limit, errors, applied):
+    """The reference loop of :func:`ilc._kernels.rig_trial` (same arguments), in Python floats."""
+    n = advance.shape[1] - 2
+    rows = advance.tolist()
+    z, plant_free, free = [0.0] * (n + 2), 0.0, 0.0
+    for i, (yd, v, w) in enumerate(zip(reference.tolist(), learned.tolist(), noise.tolist())):
         reading = plant_free + w
         if dg:
             u0 = (free + dk * (yd - reading) + v) / (1.0 + dk * dg)
-            reading += dg * (u0 if limit is None else min(max(u0, -limit), limit))
-        if q is not None:
+            reading += dg * min(max(u0, -limit), limit)
+        if q:
             reading = q * round(reading / q)
         seen = yd - reading
-        u = free + dk * seen + v
-        if limit is not None:
-            u = min(max(u, -limit), limit)
-        errors.append(yd - (plant_free + dg * u))
-        applied.append(u)
+        u = min(max(free + dk * seen + v, -limit), limit)
+        errors[i], applied[i] = yd - (plant_free + dg * u), u
         z[n], z[n + 1] = u, seen
-        out = dot(advance, z)
-        z = out[:n + 2]
-        plant_free, free = out[n + 2:].tolist()
-    return np.array(errors), np.array(applied)
+        out = []
+        for row in rows:
+            acc = 0.0
+            for a, b in zip(row, z):
+                acc += a * b
+            out.append(acc)
+        z, plant_free, free = out[:n + 2], out[n + 2], out[n + 3]
 
 
 def _rig_matrices(Gd, K):
