@@ -190,7 +190,9 @@ def monte_carlo(nominal, controller, W1, W2, reference, dt: float, iterations: i
         the learning law as state recursions. "batch" (= "auto"): the draws' trials together,
         in blocks of draws: each loop's response to y_d and its pulse response by its
         recursion, then every trial of the block as one FFT convolution and one learning-law
-        pass over a (draws x samples) array. Same draws, same results to rounding.
+        pass over a (draws x samples) array; with ZOH (and a digital loop) the loop's and the
+        learning law's convolutions commute, and a trial is one convolution with their product
+        (see ``_convolution_trials``). Same draws, same results to rounding.
     """
     reference, dt = check_reference(reference), check_dt(dt)
     K, N = check_iterations(iterations), check_iterations(samples, "samples")
@@ -220,7 +222,7 @@ def monte_carlo(nominal, controller, W1, W2, reference, dt: float, iterations: i
     rows = []
     for block in _blocks(progress(draws, desc="Monte Carlo", unit="Delta"), _BLOCK if method == "batch" else 1):
         loops = [build(plant(delta)) for delta, _ in block]
-        rows += _block_rows(loops, learn, reference, K, omega, w1_d, rtol, method)
+        rows += _block_rows(loops, learn, reference, K, omega, w1_d, rtol, method, digital or hold == "zoh")
     columns = list(zip(*rows))
     return MonteCarloResult(
         seed=int(seed), deltas=[d for d, _ in draws], orders=np.array([orders[i % len(orders)] for i in range(N)]),
@@ -290,25 +292,42 @@ def _blocks(items, size):
         yield block
 
 
-def _block_rows(loops, learn, reference, K, omega, w1_d, rtol, method):
+def _block_rows(loops, learn, reference, K, omega, w1_d, rtol, method, toeplitz=False):
     """The rows of a block of draws (None: an unstable loop), trials draw by draw or together."""
     stable = [loop for loop in loops if loop is not None]
     if method == "batch":
-        histories, changes = _batch_trials(stable, learn, reference, K) if stable else ([], [])
+        histories, changes = _batch_trials(stable, learn, reference, K, toeplitz) if stable else ([], [])
     else:
         records = [_trials(loop, learn, reference, K, show=False, kept=[]) for loop in stable]
         histories, changes = [r.rms for r in records], [r.change for r in records]
-    results = iter(zip(stable, histories, changes))
-    return [_row(*next(results), K, omega, w1_d, rtol) if loop is not None else
+    results = iter(zip(_input_sensitivities(stable, omega), histories, changes))
+    return [_row(*next(results), K, w1_d, rtol) if loop is not None else
             (np.full(K, np.nan), False, False, False, np.nan, np.nan) for loop in loops]
 
 
-def _row(loop, history, change, K, omega, w1_d, rtol):
+def _input_sensitivities(loops, omega):
+    """V -> u of each loop at ``omega``. A digital loop's is 1/(1 + K G_d) from its parts: the
+    controller (the same in every draw) is evaluated once, each draw's plant (about half the
+    loop's states) once, instead of the whole closed loop per draw."""
+    controller = None
+    responses = []
+    for loop in loops:
+        if loop.parts is None:
+            responses.append(freqresp(loop.discrete, omega)[:, 1, 0])
+            continue
+        plant, feedback = loop.parts
+        if controller is None:
+            controller = freqresp(feedback, omega)[:, 0, 0]
+        responses.append(1.0 / (1.0 + controller * freqresp(plant, omega)[:, 0, 0]))
+    return responses
+
+
+def _row(sensitivity, history, change, K, w1_d, rtol):
     """(rms history, stable, converged, monotone, max rise, contraction peak) of one stable draw."""
     rise = np.diff(history) / history[0] if K > 1 else np.zeros(1)
     change = change / history[0] if K > 1 else np.inf
     converged = bool(change <= rtol)
-    peak = float(np.max(np.abs(w1_d * freqresp(loop.discrete, omega)[:, 1, 0])))
+    peak = float(np.max(np.abs(w1_d * sensitivity)))
     return history, True, converged, bool(np.all(rise <= 1e-12)), float(max(rise.max(), 0.0)), peak
 
 
@@ -317,34 +336,76 @@ def _row(loop, history, change, K, omega, w1_d, rtol):
 _BLOCK = 64
 
 
-def _batch_trials(loops, learn, reference, K):
+def _batch_trials(loops, learn, reference, K, toeplitz=False):
     """RMS histories (D, K) and RMS(e_K - e_{K-1}) (D,) of D loops' trials, computed together.
 
     Each loop's response to y_d and its pulse response (the Markov parameters, plus the FOH
-    equivalent's initial-state term where V is held by FOH) come from its recursion; a trial of
-    all D draws is then one FFT convolution of the (D, N) learned inputs and one call of the
-    learning law ``learn`` on the (D, N) commands, exactly the convolution of the "fft" path.
+    equivalent's initial-state term where V is held by FOH) come from its recursion. With
+    ``toeplitz`` (V and the learning law held by ZOH, or a digital loop: every map of a trial is
+    a causal convolution) the trials run as :func:`_convolution_trials`; else a trial of all D
+    draws is one FFT convolution of the (D, N) learned inputs and one call of the learning law
+    ``learn`` on the (D, N) commands, exactly the convolution of the "fft" path. The arrays are
+    channel first ((e, u), D, samples): every transform and norm runs along contiguous rows.
     """
     n = reference.size
     size = scipy.fft.next_fast_len(2 * n - 1, real=True)
     pulse = np.zeros(n)
     pulse[0] = 1.0
-    base = np.stack([loop.reference(reference) for loop in loops])
-    markov = np.stack([_at_rest(loop.learned)(pulse) for loop in loops])
-    initial = np.stack([loop.learned(pulse) for loop in loops]) - markov   # zero unless V is held by FOH
-    spectra = scipy.fft.rfft(markov, size, axis=1)
+    base = _channels([loop.reference(reference) for loop in loops])
+    markov = _channels([_at_rest(loop.learned)(pulse) for loop in loops])
+    # the initial-state term is zero unless V is held by FOH (a recursion with an offset)
+    initial = _channels([loop.learned(pulse) for loop in loops]) - markov \
+        if any(loop.learned.offset.any() for loop in loops) else None
+    spectra = scipy.fft.rfft(markov, size, axis=-1)
+    if toeplitz and initial is None:
+        return _convolution_trials(base, spectra, learn, K, size)
     V = np.zeros((len(loops), n))
     history, previous = np.empty((len(loops), K)), None
     for k in range(K):
-        out = base + scipy.fft.irfft(spectra * scipy.fft.rfft(V, size, axis=1)[:, :, None], size, axis=1)[:, :n]
-        if initial.any():
-            out += initial * V[:, :1, None]
-        e = out[:, :, 0]
+        out = scipy.fft.irfft(spectra * scipy.fft.rfft(V, size, axis=-1), size, axis=-1)[:, :, :n]
+        out += base
+        if initial is not None:
+            out += initial * V[:, :1]
+        e = out[0]
         history[:, k] = rms(e)
         if k == K - 2:
             previous = e.copy()
-        V = learn(np.ascontiguousarray(out[:, :, 1]))
+        V = learn(np.ascontiguousarray(out[1]))
     return history, (rms(e - previous) if K > 1 else np.full(len(loops), np.nan))
+
+
+def _convolution_trials(base, spectra, learn, K, size):
+    """The trials of :func:`_batch_trials` when every map is a causal convolution (lower
+    triangular Toeplitz on the trial's N samples): such maps commute.
+
+    With e_k = e_0 + T_ev V_k and V_{k+1} = T_w (u_0 + T_uv V_k), the part of the error the
+    learning moves, y_k = T_ev V_k, follows y_{k+1} = y_1 + T_M y_k with T_M = T_w T_uv and
+    y_1 = T_ev T_w u_0: one convolution per trial (two real FFTs) instead of two and the
+    learning law, the same trials to rounding. ``base``, ``spectra``: (2, D, N) responses to
+    y_d and (2, D, size//2 + 1) spectra of the Markov parameters, channels (e, u).
+    """
+    n = base.shape[-1]
+    pulse = np.zeros((1, n))
+    pulse[0, 0] = 1.0
+    law = scipy.fft.rfft(learn(pulse), size, axis=-1)                       # T_w's pulse response
+    loop_law = scipy.fft.irfft(spectra[1] * law, size, axis=-1)[:, :n]       # T_M's, truncated to N
+    loop_law = scipy.fft.rfft(loop_law, size, axis=-1)
+    first = scipy.fft.irfft(spectra[0] * scipy.fft.rfft(learn(base[1]), size, axis=-1), size, axis=-1)[:, :n]
+    history, y, previous = np.empty((base.shape[1], K)), np.zeros_like(first), None
+    for k in range(K):
+        e = base[0] + y
+        history[:, k] = rms(e)
+        if k == K - 2:
+            previous = e
+        if k < K - 1:
+            y = first + scipy.fft.irfft(loop_law * scipy.fft.rfft(y, size, axis=-1), size, axis=-1)[:, :n] \
+                if k else first
+    return history, (rms(e - previous) if K > 1 else np.full(base.shape[1], np.nan))
+
+
+def _channels(responses) -> np.ndarray:
+    """(2, D, N) from D responses (N, 2): channel first, contiguous along the samples."""
+    return np.ascontiguousarray(np.stack(responses).transpose(2, 0, 1))
 
 
 def _at_rest(recursion: Recursion) -> Recursion:

@@ -164,3 +164,26 @@ def test_batched_trials_with_a_foh_held_learned_input(thesis, thesis_reference):
     runs = [monte_carlo(thesis["Gn"], thesis["C"], thesis["W1"], thesis["W2"], yd, DT, 3, samples=3, seed=4,
                         hold="foh", method=method) for method in ("fft", "batch")]
     np.testing.assert_allclose(runs[1].rms, runs[0].rms, rtol=1e-9)
+
+
+def test_convolution_trials_are_the_trial_by_trial_loop(thesis, thesis_reference):
+    # The commuting-convolution form (one convolution per trial) against the trial-by-trial loop
+    # (loop convolution, then the learning law's sections) on the same digital loops, 30 trials:
+    # the same trials to rounding. The map is a contraction (peak < 1), so rounding does not grow
+    # from trial to trial; 1e-11 of the RMS leaves three orders over the ~1e-14 of a 5,001-sample run.
+    import scipy.signal
+
+    from ilc.montecarlo import _batch_trials
+    from ilc.sampled import digital_loop
+    from robust import discretize, learning_law, perturbed_plant
+
+    yd = thesis_reference(DT)[:800]
+    C, law = discretize(thesis["C"], DT).implementation, learning_law(thesis["W1"], DT)
+    loops = [digital_loop(perturbed_plant(thesis["Gn"], thesis["W2"], d), C, DT, yd.size, method="recursive")
+             for d in (-0.4, 0.0, 0.5)]
+    learn = lambda u: scipy.signal.sosfilt(law.sos, u, axis=-1)  # noqa: E731
+    commuting = _batch_trials(loops, learn, yd, 30, toeplitz=True)
+    stepwise = _batch_trials(loops, learn, yd, 30, toeplitz=False)
+    np.testing.assert_allclose(commuting[0], stepwise[0], rtol=1e-11)
+    np.testing.assert_allclose(commuting[1], stepwise[1], rtol=0, atol=1e-11 * stepwise[0][:, :1].ravel().max())
+    assert np.all(stepwise[0][:, -1] < 0.1 * stepwise[0][:, 0])   # the trials did learn
