@@ -17,6 +17,7 @@ from functools import partial
 import control
 import numpy as np
 import scipy.fft
+import scipy.linalg
 import scipy.signal
 
 from ilcbase.artifacts import decode_system, encode_system
@@ -233,17 +234,59 @@ def monte_carlo(nominal, controller, W1, W2, reference, dt: float, iterations: i
 
 
 def _sampled_set(Gn, W2, dt):
-    """Delta -> ZOH(Gn) (1 + tustin(Delta) tustin(W2)): a member of the sampled uncertainty set."""
+    """Delta -> ZOH(Gn) (1 + tustin(Delta) tustin(W2)): a member of the sampled uncertainty set.
+
+    The draws are admissible by construction (:func:`random_delta`: stable, norm <= 1 in closed
+    form), so a member is assembled from the three factors' matrices (:func:`_cascade`) rather
+    than through ``robust.perturbed_plant``'s checks and python-control's interconnections:
+    the same system (its frequency response agrees to rounding), without what was most of a
+    draw's set-up.
+    """
     Gd, W2d = hold_equivalent(Gn, dt, "zoh"), tustin(W2, dt, name="W2")
+    nominal, weight = _matrices(Gd), _matrices(W2d)
 
     def plant(delta):
-        dynamic = isinstance(delta, control.LTI) and np.asarray(control.poles(delta)).size
-        return perturbed_plant(Gd, W2d, tustin(delta, dt, name="delta") if dynamic else _gain(delta))
+        A, B, C, D = _delta_realization(delta)
+        factor = _matrices(tustin(control.ss(A, B, C, D), dt, name="delta")) if A.size else (A, B, C, D)
+        return control.ss(*_cascade(nominal, weight, factor), dt)
     return plant
 
 
-def _gain(delta) -> float:
-    return float(np.real(control.dcgain(delta))) if isinstance(delta, control.LTI) else float(delta)
+def _delta_realization(delta: control.TransferFunction):
+    """(A, B, C, D) of a drawn Delta = num/den: controllable canonical form, diagonally balanced
+    (a second-order Delta at w0 = 10^3 rad/s has coefficients ~10^6)."""
+    num, den = (np.asarray(p, float) for p in (delta.num[0][0], delta.den[0][0]))
+    num, den = num / den[0], den / den[0]
+    n = den.size - 1
+    num = np.concatenate([np.zeros(n + 1 - num.size), num])
+    A = np.zeros((n, n))
+    if n:
+        A[0], A[1:, :-1] = -den[1:], np.eye(n - 1)
+        A, (scale, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
+    else:
+        scale = np.ones(0)
+    B = np.zeros((n, 1))
+    B[:1, 0] = 1.0
+    C = (num[1:] - num[0] * den[1:])[None, :]
+    return A, B / scale[:, None], C * scale[None, :], np.array([[num[0]]])
+
+
+def _matrices(sys):
+    return tuple(np.asarray(M, float) for M in (sys.A, sys.B, sys.C, sys.D))
+
+
+def _cascade(nominal, weight, factor):
+    """(A, B, C, D) of G (1 + Delta W2): u -> G -> W2 -> Delta, plus G's output; states G's,
+    W2's, Delta's."""
+    (Ag, Bg, Cg, Dg), (Aw, Bw, Cw, Dw), (Ad, Bd, Cd, Dd) = nominal, weight, factor
+    ng, nw, nd = Ag.shape[0], Aw.shape[0], Ad.shape[0]
+    A = np.zeros((ng + nw + nd,) * 2)
+    A[:ng, :ng] = Ag
+    A[ng:ng + nw, :ng], A[ng:ng + nw, ng:ng + nw] = Bw @ Cg, Aw
+    A[ng + nw:, :ng], A[ng + nw:, ng:ng + nw], A[ng + nw:, ng + nw:] = Bd @ Dw @ Cg, Bd @ Cw, Ad
+    B = np.vstack([Bg, Bw @ Dg, Bd @ Dw @ Dg])
+    C = np.hstack([Cg + Dd @ Dw @ Cg, Dd @ Cw, Cd])
+    return A, B, C, Dg + Dd @ Dw @ Dg
 
 
 def _learning_pass(W1, digital, dt, n, hold, method, omega):

@@ -187,3 +187,25 @@ def test_convolution_trials_are_the_trial_by_trial_loop(thesis, thesis_reference
     np.testing.assert_allclose(commuting[0], stepwise[0], rtol=1e-11)
     np.testing.assert_allclose(commuting[1], stepwise[1], rtol=0, atol=1e-11 * stepwise[0][:, :1].ravel().max())
     assert np.all(stepwise[0][:, -1] < 0.1 * stepwise[0][:, 0])   # the trials did learn
+
+
+def test_a_sampled_set_member_is_the_perturbed_zoh_plant(thesis):
+    # _sampled_set assembles G(z) = ZOH(Gn)(z) (1 + Delta(z) W2(z)) from the factors' matrices;
+    # against the factors' responses multiplied on a grid (Delta and W2 at the w-plane frequency):
+    # one response evaluated two ways, 1e-10 relative for a Delta with w0 up to 10^3 rad/s
+    # (coefficients ~10^6) over a loop with poles near z = 1.
+    from ilc.montecarlo import _sampled_set
+    from ilc.sampled import hold_equivalent
+
+    plant = _sampled_set(thesis["Gn"], thesis["W2"], DT)
+    omega = np.logspace(-3, np.log10(np.pi / DT), 300)
+    w = 2 / DT * np.tan(omega * DT / 2)
+    Gd, W2 = freqresp(hold_equivalent(thesis["Gn"], DT), omega)[:, 0, 0], freqresp(thesis["W2"], w)[:, 0, 0]
+    deltas = [random_delta(np.random.default_rng(s), order) for s in range(4) for order in (0, 1, 2)]
+    deltas.append((control.tf([-0.9, 2 * -0.9 * -0.04 * 1e3, -0.9 * 1e6], [1.0, 2 * 0.05 * 1e3, 1e6]), 0.9))
+    for delta, _ in deltas:
+        G = plant(delta)
+        states = hold_equivalent(thesis["Gn"], DT).nstates + control.ss(thesis["W2"]).nstates + np.size(delta.poles())
+        assert G.dt == DT and G.nstates == states
+        expected = Gd * (1 + freqresp(delta, w)[:, 0, 0] * W2)
+        np.testing.assert_allclose(freqresp(G, omega)[:, 0, 0], expected, rtol=1e-10)
