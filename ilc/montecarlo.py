@@ -37,7 +37,8 @@ from ._checks import (
 from .norms import rms
 from .robust_ilc import _learning, _trials, check_memory
 from .sampled import (
-    HOLDS, METHODS, Recursion, digital_loop, finite_response, hold_equivalent, is_discrete, sampled_loop,
+    HOLDS, METHODS, Recursion, _digital_controller, _digital_loop, _sampled_plant, finite_response, hold_equivalent,
+    is_discrete, sampled_loop,
 )
 
 __all__ = ["MonteCarloResult", "random_delta", "monte_carlo"]
@@ -218,8 +219,7 @@ def monte_carlo(nominal, controller, W1, W2, reference, dt: float, iterations: i
     if digital:
         F = filter
     learn, w1_d = _learning_pass(W1, digital, dt, reference.size, hold, method, omega)
-    build = partial(_loop_or_none, C=C, F=F, dt=dt, n=reference.size, hold=hold,
-                    method="recursive" if method == "batch" else method)
+    build = _loop_builder(C, F, dt, reference.size, hold, "recursive" if method == "batch" else method)
     rows = []
     for block in _blocks(progress(draws, desc="Monte Carlo", unit="Delta"), _BLOCK if method == "batch" else 1):
         loops = [build(plant(delta)) for delta, _ in block]
@@ -313,11 +313,18 @@ def _law_update(law, method):
     return lambda u: recursion(u)[:, 0]
 
 
-def _loop_or_none(G, C, F, dt, n, hold, method):
-    """The trial loop of one draw, None when it is unstable (the builders check the closed loop)."""
-    build = digital_loop if is_discrete(C) else partial(sampled_loop, hold=hold)
+def _loop_builder(C, F, dt, n, hold, method):
+    """G -> the trial loop of one draw, None when it is unstable (the builders check the closed
+    loop); a digital controller is checked and joined to its filter once for every draw."""
+    if is_discrete(C):
+        K = _digital_controller(C, dt, F)
+        return partial(_loop_or_none, lambda G: _digital_loop(_sampled_plant(G, dt), K, dt, n, method))
+    return partial(_loop_or_none, partial(sampled_loop, controller=C, dt=dt, n=n, filter=F, hold=hold, method=method))
+
+
+def _loop_or_none(build, G):
     try:
-        return build(G, C, dt, n, filter=F, method=method)
+        return build(G)
     except ModelError as error:
         if "unstable" not in str(error):
             raise

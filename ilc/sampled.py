@@ -319,7 +319,14 @@ def digital_loop(plant, controller, dt: float, n: int, *, filter=None, method: s
     """
     dt = check_dt(dt)
     check_choice(method, "method", METHODS)
-    closed, parts = _digital_closed_loop(plant, controller, dt, filter)
+    K = _digital_controller(controller, dt, filter)
+    return _digital_loop(_sampled_plant(plant, dt), K, dt, n, method)
+
+
+def _digital_loop(Gd, K, dt, n, method) -> SampledLoop:
+    """:func:`digital_loop` of a plant at the samples and a controller with its filter, both
+    checked (a Monte Carlo checks its one controller once, not once per draw)."""
+    closed = _closed_loop(Gd, K)
     p = np.linalg.eigvals(closed.A) if closed.nstates else np.zeros(0, complex)
     if p.size and np.abs(p).max() >= 1.0:
         worst = p[np.argmax(np.abs(p))]
@@ -337,7 +344,7 @@ def digital_loop(plant, controller, dt: float, n: int, *, filter=None, method: s
         reference, learned = Recursion.of(A, B[:, :1], C, D[:, :1]), Recursion.of(A, B[:, 1:], C, D[:, 1:])
     return SampledLoop(
         dt=dt, hold="zoh", reference=reference, learned=learned,
-        discrete=control.ss(A, B[:, 1:], C, D[:, 1:], dt), poles=p, digital=True, parts=parts, method=method,
+        discrete=control.ss(A, B[:, 1:], C, D[:, 1:], dt), poles=p, digital=True, parts=(Gd, K), method=method,
     )
 
 
