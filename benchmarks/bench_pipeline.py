@@ -45,11 +45,11 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("ilcbase", "sysid", "robust", "ilc", "reports", "ilccli", "data")
 
 
-def timed(argv: list[str], env: dict) -> tuple[float, float]:
+def timed(argv: list[str], env: dict, cwd: Path | None = None) -> tuple[float, float]:
     """(wall seconds, CPU seconds of the process and its children) of one command."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
-    subprocess.run(argv, check=True, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    subprocess.run(argv, check=True, env=env, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     wall = time.perf_counter() - start
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -79,6 +79,27 @@ def stage_seconds(case_dir: Path) -> list[tuple[str, float]]:
     return [(s["name"], s.get("ran_seconds", s["seconds"])) for s in stages]
 
 
+def _busy(_=None) -> float:
+    """Wall seconds of a fixed CPU-bound task (a Python loop: no BLAS threads to oversubscribe)."""
+    start = time.perf_counter()
+    total = 0
+    for i in range(5_000_000):
+        total += i * i
+    return time.perf_counter() - start
+
+
+def core_ceiling(jobs: int, repeats: int = 3) -> float:
+    """The wall ratio ``jobs`` processes can reach here: ``jobs`` copies of a CPU-bound task run at
+    once against one alone. Virtual cores that share a physical core (or a host's frequency
+    budget) run concurrent work slower than one alone, which bounds ``--jobs`` below ``jobs``x."""
+    import multiprocessing
+
+    alone = min(_busy() for _ in range(repeats))
+    with multiprocessing.get_context("fork").Pool(jobs) as pool:
+        together = min(max(pool.map(_busy, range(jobs))) for _ in range(repeats))
+    return jobs * alone / together
+
+
 def load() -> str:
     return " ".join(f"{v:.2f}" for v in os.getloadavg())
 
@@ -87,14 +108,16 @@ def baseline(python: Path, root: Path, case: str, env: dict) -> tuple[float, flo
     """CPU seconds of the baseline's first run (with one BLAS thread) and of its report stage alone."""
     ilc = [str(python), "-m", "ilccli"]
     out = root / "baseline"
+    # run outside the checkout (cwd=root): `python -m` puts the working directory first on
+    # sys.path, where this tree's packages would shadow the baseline's
     cpus = {}
     for label, run_env in (("OPENBLAS_NUM_THREADS=1", env),
                            ("BLAS threads unset", {k: v for k, v in env.items() if k != "OPENBLAS_NUM_THREADS"})):
         shutil.rmtree(out, ignore_errors=True)
         # that day's ilc run knew the thesis case only, and took no case argument
-        wall, cpus[label] = timed([*ilc, "-q", "run", "--out", str(out)], run_env)
+        wall, cpus[label] = timed([*ilc, "-q", "run", "--out", str(out)], run_env, cwd=root)
         print(f"baseline ilc run {case} ({label}): {wall:.1f} s wall, {cpus[label]:.1f} s CPU (load now {load()})")
-    wall, report = timed([*ilc, "-q", "report", str(out)], env)
+    wall, report = timed([*ilc, "-q", "report", str(out)], env, cwd=root)
     print(f"baseline ilc report: {wall:.1f} s wall, {report:.1f} s CPU")
     return cpus["OPENBLAS_NUM_THREADS=1"], report
 
@@ -113,7 +136,10 @@ def main() -> None:
         compileall.compile_dir(ROOT / package, quiet=1)
     ilc = [sys.executable, "-m", "ilccli"]
     root = args.keep or Path(tempfile.mkdtemp(prefix="bench-pipeline-"))
+    root.mkdir(parents=True, exist_ok=True)
     print(f"load average before: {load()} (cores: {os.cpu_count()})")
+    print(f"this machine's ceiling for {args.jobs} processes: {core_ceiling(args.jobs):.2f}x ({args.jobs} copies of a "
+          "CPU-bound task at once against one alone)")
     helps = [timed([*ilc, "--help"], env)[0] for _ in range(5)]
     print(f"ilc --help: best {min(helps):.2f} s, median {sorted(helps)[2]:.2f} s wall (target < 0.5 s)")
     reference_run, reference_report = 79.0, 34.0   # the issue's figures, another machine

@@ -59,12 +59,16 @@ def default_jobs() -> int:
 
 
 def run_stages(stages: list[Stage], out_dir: Path, *, jobs: int | None = None, log: IO | None = None,
-               announce: Callable[[str], None] | None = None) -> list[StageRun]:
+               announce: Callable[[str], None] | None = None,
+               when_idle: Callable[[], None] | None = None) -> list[StageRun]:
     """Run ``stages`` as :func:`~ilccli.pipeline.run_pipeline` does, up to ``jobs`` at once.
 
     ``log`` is the file the stages print to (its output from workers is captured and written
     in pipeline order); ``jobs`` defaults to :func:`default_jobs`. With one job, or one stage
-    to run, this is :func:`~ilccli.pipeline.run_pipeline`.
+    to run, this is :func:`~ilccli.pipeline.run_pipeline`. ``when_idle`` is called here once,
+    the first time fewer stages run than there are workers and none is waiting to start (a core
+    is free until the last stages end): work for what follows the stages, e.g. loading the
+    report's modules; what it raises is not the run's failure (it is logged).
     """
     jobs = default_jobs() if jobs is None else jobs
     if jobs < 1:
@@ -76,14 +80,15 @@ def run_stages(stages: list[Stage], out_dir: Path, *, jobs: int | None = None, l
     out_dir.mkdir(parents=True, exist_ok=True)
     with case_lock(out_dir):
         _remove_temporaries(out_dir)
-        return _Schedule(stages, out_dir, code_fingerprint(), jobs, log, announce).run()
+        return _Schedule(stages, out_dir, code_fingerprint(), jobs, log, announce, when_idle).run()
 
 
 class _Schedule:
     """The run's state: keys, which stages are cached, done, running; what to print next."""
 
-    def __init__(self, stages, out_dir, fingerprint, jobs, log, announce):
+    def __init__(self, stages, out_dir, fingerprint, jobs, log, announce, when_idle=None):
         self.stages, self.out_dir, self.jobs, self.log, self.announce = stages, out_dir, jobs, log, announce
+        self.when_idle = when_idle
         self.keys: dict[str, str] = {}
         for stage in stages:
             missing = [n for n in stage.needs if n not in self.keys]
@@ -139,10 +144,19 @@ class _Schedule:
                     running[pool.submit(_work, stage.name, upstream)] = stage.name
             if not running:   # all done, or what is left needs a stage that failed
                 return
+            if self.when_idle is not None and len(running) < self.jobs and not any(map(self._ready, pending)):
+                self._idle()
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for future in done:
                 self._finished(running.pop(future), future.result())
             self._print_ready()
+
+    def _idle(self) -> None:
+        work, self.when_idle = self.when_idle, None
+        try:
+            work()
+        except Exception:   # preparation only: what follows the stages does the work again, and fails there
+            _log.warning("work while a core was idle failed", exc_info=True)
 
     def _ready(self, stage: Stage) -> bool:
         return all(n in self.runs for n in stage.needs)

@@ -71,7 +71,7 @@ def run(args) -> int:
         logging.getLogger("ilc").info("ilc run %s -> %s", config["source"], case_dir)
         write_artifact(case_dir / "config.json", "config", config, config=config)
         stages = build_stages(config, log)
-        runs = run_stages(stages, case_dir, jobs=args.jobs, log=log)
+        runs = run_stages(stages, case_dir, jobs=args.jobs, log=log, when_idle=_prepare_report)
         _write_pipeline(case_dir, runs, config)
         report = run_pipeline([_report_stage(runs, config, args.jobs)], case_dir)
     files = {name: os.path.normpath(path) for name, path in report[0].outputs.items()}
@@ -410,6 +410,19 @@ def _arm_linearize() -> Stage:
         return {"linearization": path}
 
     return Stage("arm/linearize", action, needs=("arm/identify",))
+
+
+def _prepare_report() -> None:
+    """The report's modules loaded, and matplotlib's fonts with them (a small figure drawn in both
+    formats), while a core waits for the last stages: the report starts after them with that
+    done, and the processes that draw its figures inherit it (~1 s of the report's wall time here)."""
+    from reports.document import Plot
+    from reports.figures import time_figure
+    from reports.render import render_figure
+
+    import reports.build  # noqa: F401  (the sections' builders, fpdf2, pypdf, jinja2)
+
+    render_figure(Plot(time_figure, ([0.0, 1.0], {"y": [0.0, 1.0]}), {"ylabel": "y"}), "warm-up")
 
 
 def _report_stage(runs, config, jobs=None) -> Stage:

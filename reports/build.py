@@ -34,7 +34,7 @@ from .layout import Case
 from .learning import learning_section
 from .pdf import PdfLayout, write_pdf
 from .performance import performance_section
-from .render import render_figures
+from .render import drawn_figures
 from .study import study_section
 from .summary import provenance_section, summary_section
 
@@ -119,9 +119,10 @@ def build_report(case_dir: str | Path, html: str | Path | None = None, pdf: str 
     ``studies``: directories of ``ilc study`` runs whose sections the report adds."""
     case_dir = Path(case_dir)
     document = build_document(case_dir, studies)
-    svgs = render_figures(document)
-    html_path = write_html(document, html or case_dir / "report.html", svgs)
-    layout = write_pdf(document, pdf or case_dir / "report.pdf", svgs)
+    # the PDF's text is typeset while the pool draws the figures (the PDF takes them in document order)
+    with drawn_figures(document) as drawings:
+        layout = write_pdf(document, pdf or case_dir / "report.pdf", drawings)
+        html_path = write_html(document, html or case_dir / "report.html", drawings)
     numbers = document.numbers()
     index = write_artifact(Path(html_path).with_name("report.json"), "report", {
         "html": Path(html_path).name, "pdf": layout.path.name, "pages": layout.pages,

@@ -31,13 +31,13 @@ import os
 import re
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from typing import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator, Mapping
 
 import matplotlib
 
 from .document import Document, Plot
 
-__all__ = ["Drawing", "render_figure", "render_figures", "set_jobs", "FORMATS"]
+__all__ = ["Drawing", "render_figure", "render_figures", "drawn_figures", "set_jobs", "FORMATS"]
 
 FORMATS = ("svg", "pdf")
 _ID = re.compile(r'(\bid=")([^"]+)(")')
@@ -218,6 +218,44 @@ def render_figures(document: Document, map: Callable[..., Iterable] | None = Non
         # forked workers start with matplotlib and the builders already imported
         with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork")) as pool:
             return {d.key: d for d in pool.map(_job, items, chunksize=max(1, len(items) // (4 * jobs)))}
+
+
+@contextlib.contextmanager
+def drawn_figures(document: Document, *, jobs: int | None = None) -> Iterator[Mapping[str, Drawing]]:
+    """Every figure of ``document`` by key, as its drawing finishes: with more than one process,
+    the pool draws while the caller goes on (typesetting the PDF's text, say), and looking a
+    figure up waits for that figure only. Submitted in document order, so a reader that takes
+    the figures in that order rarely waits. Same drawings as :func:`render_figures`; a drawing's
+    error is raised where the figure is looked up, and the pool is stopped on leaving."""
+    items = [(f.key, f.plot) for f in document.figures]
+    jobs = min(jobs or _jobs or os.cpu_count() or 1, len(items))
+    with _frozen_gc():
+        if jobs <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+            yield {d.key: d for d in builtins.map(_job, items)}
+            return
+        pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"))
+        try:
+            yield _Pending({key: pool.submit(_job, (key, plot)) for key, plot in items})
+        except BaseException:
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
+        pool.shutdown(wait=True)
+
+
+class _Pending(Mapping):
+    """Futures of drawings, read as the drawings (each lookup waits for its own)."""
+
+    def __init__(self, futures):
+        self._futures = futures
+
+    def __getitem__(self, key: str) -> Drawing:
+        return self._futures[key].result()
+
+    def __iter__(self):
+        return iter(self._futures)
+
+    def __len__(self):
+        return len(self._futures)
 
 
 @contextlib.contextmanager

@@ -106,3 +106,43 @@ def test_the_longest_chain_is_started_first():
     # what the scheduler sorts by: b's chain first, then pipeline order among equals
     ready = sorted(stages, key=lambda s: -heights[s.name])
     assert [s.name for s in ready][:3] == ["b/identify", "a/identify", "b/design"]
+
+
+def _wait_for(name):
+    """A stage that ends only when the file ``name`` appears in the case directory's parent."""
+    def action(context):
+        import time
+
+        flag = context.directory.parent / name
+        deadline = time.monotonic() + 30
+        while not flag.exists():
+            assert time.monotonic() < deadline, f"{flag} never appeared"
+            time.sleep(0.01)
+        path = context.directory / "out.txt"
+        path.write_text("done")
+        return {"out": path}
+    return action
+
+
+def test_work_for_an_idle_core_runs_once_while_the_last_stage_runs(tmp_path):
+    # a is quick, b waits for the flag that the idle work writes: the run ends only if that work
+    # ran while b was still running (one of two workers free, nothing left to start), and once
+    calls = []
+
+    def idle():
+        calls.append(1)
+        (tmp_path / "go").write_text("")
+
+    runs = run_stages([Stage("a", _write("a")), Stage("b", _wait_for("go"))], tmp_path, jobs=2,
+                      announce=lambda line: None, when_idle=idle)
+    assert [r.status for r in runs] == ["ran", "ran"] and calls == [1]
+
+
+def test_idle_work_that_fails_does_not_fail_the_run(tmp_path, caplog):
+    def broken():
+        raise RuntimeError("preparation failed")
+
+    runs = run_stages([Stage("a", _write("a")), Stage("b", _write("b"), needs=("a",))], tmp_path, jobs=2,
+                      announce=lambda line: None, when_idle=broken)
+    assert [r.status for r in runs] == ["ran", "ran"]
+    assert "work while a core was idle failed" in caplog.text and "preparation failed" in caplog.text

@@ -13,7 +13,7 @@ from reports.document import Document, Figure, Paragraph, Plot, Section, Table
 from reports.figures import bode_figure, fit_figure, iteration_figure, time_figure
 from reports.html import render_html, write_html
 from reports.pdf import write_pdf
-from reports.render import render_figures
+from reports.render import drawn_figures, render_figures
 from tests.reports.pdf_checks import check_html_in_chromium, check_pdf, require, words
 
 LONG = ("A paragraph long enough to wrap over several lines of the page, with words like "
@@ -148,8 +148,29 @@ def test_a_pool_of_processes_draws_the_same_figures(document, drawings):
         assert drawing.pdf == drawings[key].pdf
 
 
+def test_figures_drawn_while_the_caller_goes_on_are_the_same_drawings(document, drawings):
+    with drawn_figures(document, jobs=2) as pending:
+        assert list(pending) == [f.key for f in document.figures] and len(pending) == len(drawings)
+        for key in reversed(list(pending)):   # any order of lookups; each waits for its own figure
+            assert pending[key].svg == drawings[key].svg and pending[key].pdf == drawings[key].pdf
+
+
 def _failing_figure():
     raise RuntimeError("this plot cannot be drawn")
+
+
+def test_a_figure_that_fails_in_the_pool_raises_where_it_is_looked_up():
+    import gc
+
+    good = Plot(time_figure, (np.linspace(0, 1, 11), {"y": np.linspace(0, 1, 11)}),
+                {"ylabel": "y"})
+    document = Document("t", "s", (Section("S", (Figure("ok", good, key="ok"),
+                                                 Figure("bad", Plot(_failing_figure), key="bad"))),))
+    with pytest.raises(RuntimeError, match="cannot be drawn"):
+        with drawn_figures(document, jobs=2) as pending:
+            assert pending["ok"].svg.startswith("<svg")
+            pending["bad"]
+    assert gc.get_freeze_count() == 0
 
 
 def test_the_collector_is_frozen_only_while_drawing(monkeypatch):
