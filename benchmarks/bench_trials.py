@@ -130,7 +130,8 @@ def mc_part(draws: int, export) -> None:
 
 def rig_part(repeats: int = 5) -> None:
     from ilc import rig_trial
-    from ilc.sampled import RigEffects, digital_loop
+    from ilc.rig import RigEffects
+    from ilc.sampled import digital_loop
     from robust import discretize
 
     Gn, C, W2, _ = _thesis()

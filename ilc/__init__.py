@@ -1,9 +1,10 @@
 """The ILC simulator: robust ILC trials, classical ILC laws, the 2-DOF manipulator, adaptive ILC."""
 
 from .sampled import (
-    HOLDS, METHODS, FiniteResponse, Recursion, RigEffects, SampledLoop, digital_loop, finite_response, hold_equivalent,
-    loop_poles, rig_trial, sampled_loop,
+    HOLDS, METHODS, FiniteResponse, Recursion, SampledLoop, digital_loop, finite_response, hold_equivalent, loop_poles,
+    sampled_loop,
 )
+from .rig import RigEffects, rig_trial
 from .norms import rms, sup
 from .robust_ilc import (
     KEEP, Contraction, RobustILCResult, check_memory, frequency_contraction, limit_error, robust_ilc,

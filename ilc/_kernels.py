@@ -275,7 +275,7 @@ def state_space_response(A, B, C, D, u, x0, y):
 @_jit
 def rig_trial(advance, reference, learned, noise, dg, dk, q, limit, errors, applied):
     """One trial of the digital loop with the rig's effects; the compiled twin of
-    ``ilc.sampled._rig_loop`` (see :func:`ilc.sampled.rig_trial` for the loop's equations).
+    ``ilc.rig._rig_loop`` (see :func:`ilc.rig.rig_trial` for the loop's equations).
 
     ``advance`` (n + 4, n + 2): the one-step map of z = [x_G; x_K; u; e_seen] and, in its last
     two rows, (C_G x_G, C_K x_K) of the next step; ``reference``, ``learned``, ``noise`` (N,);

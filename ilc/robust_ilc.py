@@ -47,9 +47,10 @@ from ._checks import (
     check_reference,
 )
 from .norms import rms, sup
+from .rig import RigEffects, rig_trial
 from .sampled import (
-    HOLDS, METHODS, Recursion, RigEffects, _balanced, _hold_matrices, digital_loop, finite_response, hold_equivalent,
-    is_discrete, rig_trial, sampled_loop,
+    HOLDS, METHODS, Recursion, _balanced, _hold_matrices, digital_loop, finite_response, hold_equivalent, is_discrete,
+    sampled_loop,
 )
 
 __all__ = ["KEEP", "Contraction", "RobustILCResult", "robust_ilc", "limit_error", "frequency_contraction",

@@ -187,7 +187,8 @@ import ctypes  # noqa: E402
 import shutil  # noqa: E402
 import subprocess  # noqa: E402
 
-from ilc.sampled import RigEffects, digital_loop, rig_trial  # noqa: E402
+from ilc.rig import RigEffects, rig_trial  # noqa: E402
+from ilc.sampled import digital_loop  # noqa: E402
 from robust import discretize, export_controller, learning_law  # noqa: E402
 
 COMPILER = shutil.which("cc") or shutil.which("gcc")
