@@ -325,7 +325,7 @@ def evaluate_study(study: dict[str, Any], out: Path, executor: Callable) -> list
     study are not evaluated again, each new one is written as it finishes."""
     from ilcbase.artifacts import read_artifact, write_artifact
     from ilcbase.errors import ArtifactError
-    from ilcbase.progress import progress
+    from ilcbase.progress import progress, status
 
     points, digest = study_points(study), _digest(study)
     rows: dict[int, dict] = {}
@@ -338,6 +338,9 @@ def evaluate_study(study: dict[str, Any], out: Path, executor: Callable) -> list
         if saved and saved["study"] == digest and saved["point"] == points[index]:
             rows[index] = saved["row"]
     todo = [i for i in range(len(points)) if i not in rows]
+    if rows:
+        status(f"study {study['name']}: {len(rows)} of {len(points)} points kept from an earlier run of the same "
+               f"study, {len(todo)} to evaluate")
     finished = executor([(points[i], study["settings"], study["kind"]) for i in todo])
     for index, row in progress(_in_order(todo, finished), total=len(todo), desc=f"study {study['name']}",
                                unit="point"):

@@ -29,9 +29,9 @@ ROOT = Path(__file__).resolve().parents[2]
 # case), so the pages that do not need its out/thesis come first and run beside it.
 BACKGROUND = "README.md"
 PAGES = ("docs/identification.md", "docs/design.md", "docs/export.md", "docs/simulation.md",
-         "docs/configuration.md", "README.md", "docs/report.md")
+         "docs/configuration.md", "README.md", "docs/report.md", "docs/study.md")
 # Pages that read the README run's case directory out/thesis.
-AFTER_BACKGROUND = ("docs/report.md",)
+AFTER_BACKGROUND = ("docs/report.md", "docs/study.md")
 _BACKGROUND_TIMEOUT = 1800   # s; the thesis case takes a few minutes on a loaded 2-core machine
 _FENCE = re.compile(r"^```(\w*)\n(.*?)^```", re.S | re.M)
 
@@ -132,10 +132,13 @@ def test_page_runs_and_prints_what_it_states(page, workdir):
 
 
 def test_pages_do_not_overwrite_each_others_outputs():
-    """Every -o/--out/--output path of the pages is written by one command only."""
-    written = []
+    """Every -o/--out/--output path of the pages is written by one page only (a page may run a
+    command again on purpose: docs/study.md resumes its study)."""
+    writers: dict[str, set[str]] = {}
     for page in PAGES:
         for language, text in blocks(ROOT / page):
             if language in ("", "sh"):
-                written += re.findall(r"(?:-o|--out|--output)\s+(\S+)", _shell(text))
-    assert len(written) == len(set(written)), sorted(p for p in written if written.count(p) > 1)
+                for path in re.findall(r"(?:-o|--out|--output)\s+(\S+)", _shell(text)):
+                    writers.setdefault(path, set()).add(page)
+    shared = {path: sorted(pages) for path, pages in writers.items() if len(pages) > 1}
+    assert not shared, shared

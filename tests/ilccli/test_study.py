@@ -129,7 +129,7 @@ def test_a_separate_scheduler_and_worker_give_the_serial_table(study_file, seria
                 process.wait(timeout=10)
 
 
-def test_a_rerun_evaluates_only_the_points_without_a_result(study_file, tmp_path):
+def test_a_rerun_evaluates_only_the_points_without_a_result(study_file, tmp_path, caplog):
     study = load_study(study_file)
     calls = []
 
@@ -141,8 +141,11 @@ def test_a_rerun_evaluates_only_the_points_without_a_result(study_file, tmp_path
     assert len(calls) == 4 and [row["mu"] for row in first] == [1.55, 2.55, 1.59, 2.59]
     (tmp_path / "points" / "2.json").unlink()
     calls.clear()
+    caplog.clear()
+    caplog.set_level("INFO", logger="ilc.status")
     assert evaluate_study(study, tmp_path, fake) == first
     assert calls == [study_points(study)[2]]
+    assert "study small: 3 of 4 points kept from an earlier run of the same study, 1 to evaluate" in caplog.text
     study["settings"] = {**study["settings"], "iterations": 3}   # other settings: every point again
     calls.clear()
     evaluate_study(study, tmp_path, fake)
