@@ -23,6 +23,8 @@ Per trial: RMS and sup of the joint errors (deg) and of the tool point's Cartesi
 from __future__ import annotations
 
 import math
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
@@ -299,17 +301,42 @@ class ArmStudy:
 
 
 def arm_study(controller, W1, arms: int = 200, *, seed: int = 0, iterations: int = 30, threshold: float = 0.05,
-              **options) -> ArmStudy:
+              jobs: int = 1, **options) -> ArmStudy:
     """:func:`robust_ilc_arm` on ``arms`` random arms (:func:`random_arm`, seeded): how many
     reach RMS(trial K) <= ``threshold`` x RMS(trial 1) on both joints with the same controller.
 
-    ``options`` go to :func:`robust_ilc_arm` (``quantization``, ``voltage_limit``, ...).
+    ``jobs``: processes that run the arms (forked, where the platform can fork); the arms are
+    drawn here first, so the ratios are the same whatever ``jobs`` is. ``options`` go to
+    :func:`robust_ilc_arm` (``quantization``, ``voltage_limit``, ...).
     """
     if not (isinstance(arms, int) and arms >= 1):
         raise ConfigError(f"'arms' = {arms!r}: expected a whole number >= 1")
     if not (np.isfinite(threshold) and 0 < threshold < 1):
         raise ConfigError(f"'threshold' = {threshold!r}: expected a fraction in (0, 1)")
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ConfigError(f"'jobs' = {jobs!r}: expected a whole number >= 1")
     rng = np.random.default_rng(seed)
-    ratios = np.array([robust_ilc_arm(controller, W1, iterations, model=random_arm(rng), **options).ratio
-                       for _ in progress(range(arms), desc="random arms", unit="arm")])
+    models = [random_arm(rng) for _ in range(arms)]
+    _ARMS.update(controller=controller, W1=W1, iterations=iterations, options=options, models=models)
+    try:
+        jobs = min(jobs, arms)
+        if jobs == 1 or "fork" not in multiprocessing.get_all_start_methods():
+            done = map(_arm_ratio, range(arms))
+            ratios = np.array(list(progress(done, total=arms, desc="random arms", unit="arm")))
+        else:   # forked workers inherit the arms and the controllers: nothing is pickled but an index
+            with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+                done = pool.map(_arm_ratio, range(arms), chunksize=max(1, arms // (8 * jobs)))
+                ratios = np.array(list(progress(done, total=arms, desc="random arms", unit="arm")))
+    finally:
+        _ARMS.clear()
     return ArmStudy(ratios, float(threshold), int(seed), int(iterations))
+
+
+# What the arms of an arm_study share, set before its workers fork (inherited, not pickled).
+_ARMS: dict[str, Any] = {}
+
+
+def _arm_ratio(index: int) -> np.ndarray:
+    work = _ARMS
+    return robust_ilc_arm(work["controller"], work["W1"], work["iterations"], model=work["models"][index],
+                          **work["options"]).ratio

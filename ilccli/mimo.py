@@ -367,7 +367,10 @@ def simulate(args, artifact) -> int:
                "inner": decode_system(payload["inner"], f"'{path}', field 'inner'"), "dt": float(payload["dt"])}
     config = {"iterations": args.iterations, "arms": args.arms, "seed": args.seed, **_plain(options)}
     if args.arms:
-        study = arm_study(controllers, W1, args.arms, seed=args.seed, iterations=args.iterations, **options)
+        from .parallel import stage_jobs
+
+        study = arm_study(controllers, W1, args.arms, seed=args.seed, iterations=args.iterations,
+                          jobs=args.jobs or stage_jobs(), **options)
         document = {"mimo": True, "study": study.to_dict(), "fraction": study.fraction, "arms": args.arms,
                     **_plain(options)}
         written = write_artifact(args.output, "trials", document, inputs=inputs, config=config)

@@ -44,7 +44,7 @@ from ilcbase.progress import set_quiet, status
 from .pipeline import (Stage, StageRun, _log, _remove_temporaries, _run_stage, _stage_key, _valid_stamp,
                        code_fingerprint, run_pipeline)
 
-__all__ = ["default_jobs", "run_stages"]
+__all__ = ["default_jobs", "run_stages", "set_stage_jobs", "stage_jobs"]
 
 # What a forked worker needs, set before the pool starts (inherited, not pickled).
 _WORK: dict = {}
@@ -56,6 +56,22 @@ def default_jobs() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:   # not on Linux
         return os.cpu_count() or 1
+
+
+_stage_jobs: int | None = None
+
+
+def set_stage_jobs(jobs: int | None) -> None:
+    """The processes a stage's own pool may use (``ilc run --jobs``; None: the cores)."""
+    global _stage_jobs
+    _stage_jobs = jobs
+
+
+def stage_jobs() -> int:
+    """What :func:`set_stage_jobs` set, else :func:`default_jobs`: a stage that parallelizes
+    inside itself (the arm's random arms) follows ``ilc run --jobs``, while its command line,
+    and so its cache key, does not name it."""
+    return _stage_jobs or default_jobs()
 
 
 def run_stages(stages: list[Stage], out_dir: Path, *, jobs: int | None = None, log: IO | None = None,

@@ -37,7 +37,7 @@ from sysid.record import sidecar_path
 
 from .configuration import check_weights_once, load_config
 from .options import count
-from .parallel import run_stages
+from .parallel import run_stages, set_stage_jobs
 from .pipeline import Stage, StageContext, run_pipeline
 
 __all__ = ["register", "run", "build_stages", "THESIS_MODELS"]
@@ -71,6 +71,7 @@ def run(args) -> int:
         logging.getLogger("ilc").info("ilc run %s -> %s", config["source"], case_dir)
         write_artifact(case_dir / "config.json", "config", config, config=config)
         stages = build_stages(config, log)
+        set_stage_jobs(args.jobs)
         runs = run_stages(stages, case_dir, jobs=args.jobs, log=log, when_idle=_prepare_report)
         _write_pipeline(case_dir, runs, config)
         report = run_pipeline([_report_stage(runs, config, args.jobs)], case_dir)

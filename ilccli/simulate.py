@@ -95,11 +95,16 @@ def register(subparsers) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the Monte Carlo draws (default 0)")
     parser.add_argument("--arms", type=count("--arms"), metavar="N", help="an arm export: the same trials on N "
                         "random arms (masses and inertias +-20 %%, motor constants +-10 %%, friction), seeded by --seed")
+    parser.add_argument("--jobs", type=count("--jobs"), metavar="N", help="with --arms: processes that run the arms "
+                        "(default: the machine's cores; within `ilc run`, its --jobs); the results do not depend on it")
     parser.add_argument("-o", "--output", type=Path, default=Path("out/trials.json"), help="artifact to write (default out/trials.json)")
     parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.jobs is not None and args.arms is None:
+        raise ConfigError("'--jobs' sets the processes of --arms (random arms of an arm export); without --arms "
+                          "there is nothing to run in parallel: leave --jobs out")
     multi = mimo.mimo_payload(args.controller, ("export",))
     if multi is not None:   # an arm export: robust ILC on the nonlinear arm
         return mimo.simulate(args, multi)

@@ -116,6 +116,18 @@ def test_random_arms_and_study(short):
     assert ArmStudy.from_dict(study.to_dict()).fraction == study.fraction
 
 
+def test_a_study_on_two_processes_gives_the_same_ratios(short):
+    # the arms are drawn before they are shared out, so the processes change nothing but the time
+    kwargs = dict(seed=2, iterations=3, threshold=0.5, reference=short)
+    serial = arm_study([_lag(2.0), _lag(2.0)], W1, 5, **kwargs)
+    parallel = arm_study([_lag(2.0), _lag(2.0)], W1, 5, jobs=2, **kwargs)
+    np.testing.assert_array_equal(parallel.ratios, serial.ratios)
+    # and they are the arms of the seed, in order: the first is the first random_arm of that seed
+    first = robust_ilc_arm([_lag(2.0), _lag(2.0)], W1, 3, model=random_arm(np.random.default_rng(2)),
+                           reference=short).ratio
+    np.testing.assert_array_equal(serial.ratios[0], first)
+
+
 def test_errors(short):
     with pytest.raises(ModelError, match=r"'controller\[0\]': continuous"):
         robust_ilc_arm([control.ss(control.tf([1.0], [1.0, 1.0])), _static(1.0)], W1, 2, reference=short)
@@ -130,3 +142,5 @@ def test_errors(short):
         robust_ilc_arm([_static(1.0)] * 2, W1, 2, reference=short, substeps=2)
     with pytest.raises(ConfigError, match="'threshold'"):
         arm_study([_static(1.0)] * 2, W1, 2, threshold=1.5)
+    with pytest.raises(ConfigError, match="'jobs' = 0: expected a whole number >= 1"):
+        arm_study([_static(1.0)] * 2, W1, 2, jobs=0)

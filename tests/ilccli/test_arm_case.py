@@ -132,6 +132,11 @@ def test_simulate_arms_needs_an_arm_export(capsys):
     assert "'--arms' runs random arms with an arm export" in capsys.readouterr().err
 
 
+def test_simulate_jobs_needs_arms(capsys):
+    assert main(["simulate", str(ilcdata.path("thesis-controller.json")), "--jobs", "2"]) == 2
+    assert "'--jobs' sets the processes of --arms" in capsys.readouterr().err
+
+
 ARM_SQUARE, ARM_VARYING = ilcdata.path("arm-square.csv"), ilcdata.path("arm-varying.csv")
 
 
