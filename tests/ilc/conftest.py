@@ -36,6 +36,14 @@ def thesis():
     return systems
 
 
+@pytest.fixture(scope="session")
+def exported(thesis):
+    """The thesis controller exported at 4 ms, as the rig runs it (sections), and its learning law."""
+    from robust import discretize, learning_law
+
+    return discretize(thesis["C"], DT), learning_law(thesis["W1"], DT)
+
+
 def _markov(sys, n):
     """Markov parameters by python-control's own discrete simulation of a unit pulse."""
     pulse = np.zeros(n)
