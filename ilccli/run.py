@@ -55,8 +55,9 @@ def register(subparsers) -> None:
     parser.add_argument("config", nargs="?", metavar="CONFIG.toml|CASE",
                         help="configuration file or bundled case name (default: thesis)")
     parser.add_argument("--out", type=Path, metavar="DIR", help="case directory (default out/<case.name>)")
-    parser.add_argument("--jobs", type=count("--jobs"), metavar="N", help="processes for independent stages and the report's "
-                        "figures (default: the machine's cores; 1 runs everything in this process)")
+    parser.add_argument("--jobs", type=count("--jobs"), metavar="N", help="processes for independent stages, the report's "
+                        "figures and the arm's random arms (default: the machine's cores; 1 runs everything in this "
+                        "process)")
     parser.set_defaults(handler=run)
 
 
