@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[2]
 # case), so the pages that do not need its out/thesis come first and run beside it.
 BACKGROUND = "README.md"
 PAGES = ("docs/identification.md", "docs/design.md", "docs/export.md", "docs/simulation.md",
-         "docs/configuration.md", "README.md", "docs/report.md", "docs/study.md")
+         "docs/configuration.md", "docs/arm.md", "README.md", "docs/report.md", "docs/study.md")
 # Pages that read the README run's case directory out/thesis.
 AFTER_BACKGROUND = ("docs/report.md", "docs/study.md")
 _BACKGROUND_TIMEOUT = 1800   # s; the thesis case takes a few minutes on a loaded 2-core machine
