@@ -29,23 +29,14 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from ilcbase.compiled import jit as _jit
 
 __all__ = ["arm_acceleration", "arm_step", "arm_response", "adaptive_trial", "arm_loop_trial", "state_space_response",
            "rig_trial"]
 
 _R2D = 180.0 / math.pi
-
-
-def _jit(function=None, **options):
-    """njit with the on-disk cache when there is a writable place for it."""
-    if function is None:
-        return lambda f: _jit(f, **options)
-    try:
-        return numba.njit(cache=True, nogil=True, **options)(function)
-    except RuntimeError:   # numba: "cannot cache function ...: no locator available"
-        return numba.njit(nogil=True, **options)(function)
 
 
 # Inlined in numba's own IR (LLVM alone leaves the calls): about 1.4x faster per step.

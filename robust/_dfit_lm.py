@@ -38,16 +38,11 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from ilcbase.compiled import jit as _jit
 
-def _jit(function):
-    """Compiled with numba's on-disk cache (in memory where no cache directory is writable)."""
-    try:
-        return numba.njit(cache=True, nogil=True)(function)
-    except RuntimeError:
-        return numba.njit(nogil=True)(function)
+
 
 
 

@@ -538,12 +538,9 @@ def _compiled_lm():
 @functools.cache
 def _compiled_jacobian():
     """numba loads (~0.5 s) and compiles (or reads its cache) on the first fit, not on import."""
-    import numba
+    from ilcbase.compiled import jit
 
-    try:
-        return numba.njit(cache=True, nogil=True)(_weighted_jacobian)
-    except RuntimeError:   # no writable cache directory: compile in memory
-        return numba.njit(nogil=True)(_weighted_jacobian)
+    return jit(_weighted_jacobian)
 
 
 class _Terms(NamedTuple):

@@ -48,21 +48,6 @@ def test_parameter_sets_are_data_not_recompilations():
     assert len({e[1] for e in ends}) == 5    # and each set is really a different arm
 
 
-def test_kernels_compile_where_no_cache_can_be_written(monkeypatch):
-    # A read-only installation with a read-only home: numba refuses cache=True at decoration
-    # ("no locator available"); the kernels must then compile in memory instead of failing.
-    real = _kernels.numba.njit
-
-    def njit(*args, cache=False, **kwargs):
-        if cache:
-            raise RuntimeError("cannot cache function 'f': no locator available for file 'ilc/_kernels.py'")
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(_kernels.numba, "njit", njit)
-    double = _kernels._jit(lambda x: 2.0 * x)
-    assert double(1.25) == 2.5 and double._cache.__class__.__name__ == "NullCache"
-
-
 def test_parameter_vector_layout():
     model = ActuatedArm(arm=ArmParameters.from_bars(gravity=9.81), joint_damping=(0.01, 0.02))
     p = dict(zip(PARAMETER_LAYOUT, model.parameter_vector()))
