@@ -22,7 +22,7 @@ import scipy.signal
 
 from ilcbase.artifacts import decode_system, encode_system
 from ilcbase.errors import ConfigError, ModelError
-from ilcbase.lti import freqresp
+from ilcbase.lti import freqresp, ss_matrices
 from ilcbase.progress import progress
 from robust import perturbed_plant, sos_statespace, tustin
 
@@ -243,11 +243,11 @@ def _sampled_set(Gn, W2, dt):
     draw's set-up.
     """
     Gd, W2d = hold_equivalent(Gn, dt, "zoh"), tustin(W2, dt, name="W2")
-    nominal, weight = _matrices(Gd), _matrices(W2d)
+    nominal, weight = ss_matrices(Gd), ss_matrices(W2d)
 
     def plant(delta):
         A, B, C, D = _delta_realization(delta)
-        factor = _matrices(tustin(control.ss(A, B, C, D), dt, name="delta")) if A.size else (A, B, C, D)
+        factor = ss_matrices(tustin(control.ss(A, B, C, D), dt, name="delta")) if A.size else (A, B, C, D)
         return control.ss(*_cascade(nominal, weight, factor), dt)
     return plant
 
@@ -269,10 +269,6 @@ def _delta_realization(delta: control.TransferFunction):
     B[:1, 0] = 1.0
     C = (num[1:] - num[0] * den[1:])[None, :]
     return A, B / scale[:, None], C * scale[None, :], np.array([[num[0]]])
-
-
-def _matrices(sys):
-    return tuple(np.asarray(M, float) for M in (sys.A, sys.B, sys.C, sys.D))
 
 
 def _cascade(nominal, weight, factor):

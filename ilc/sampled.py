@@ -15,8 +15,8 @@ A digital controller (the exported one, discrete at dt) makes the whole loop dis
 samples: the plant between the DAC's zero-order hold and the encoder's sampler is its ZOH
 equivalent, and only the samples of y_d matter (:func:`digital_loop`). With the rig's
 nonlinearities, encoder quantization, measurement noise and command saturation
-(:class:`RigEffects`), the loop is simulated sample by sample by the same state-space
-recursions (:func:`rig_trial`, a compiled loop: a reading is rounded, so a trial is no
+(:class:`ilc.rig.RigEffects`), the loop is simulated sample by sample by the same state-space
+recursions (:func:`ilc.rig.rig_trial`, a compiled loop: a reading is rounded, so a trial is no
 convolution).
 
 Long records (``method="recursive"``): the convolution needs the horizon's Markov parameters and
@@ -272,7 +272,7 @@ def loop_poles(plant, controller, *, filter=None) -> np.ndarray:
     (stable: all |z| < 1)."""
     if is_discrete(controller):
         dt = sample_time(controller)
-        closed = _digital_closed_loop(plant, controller, dt, filter)[0]
+        closed = _closed_loop(_sampled_plant(plant, dt), _digital_controller(controller, dt, filter))
     else:
         closed = _loop(plant, controller, filter)
     return np.linalg.eigvals(closed.A) if closed.nstates else np.zeros(0, complex)
@@ -344,13 +344,6 @@ def _digital_loop(Gd, K, dt, n, method) -> SampledLoop:
         dt=dt, hold="zoh", reference=reference, learned=learned,
         discrete=control.ss(A, B[:, 1:], C, D[:, 1:], dt), poles=p, digital=True, parts=(Gd, K), method=method,
     )
-
-
-def _digital_closed_loop(plant, controller, dt, filter):
-    K = _digital_controller(controller, dt, filter)
-    Gd = _sampled_plant(plant, dt)
-    closed = _closed_loop(Gd, K)
-    return control.ss(closed.A, closed.B, closed.C, closed.D, dt), (Gd, K)
 
 
 def _sampled_plant(plant, dt) -> control.StateSpace:

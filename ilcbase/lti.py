@@ -16,6 +16,7 @@ from .errors import ModelError
 __all__ = [
     "as_lti",
     "as_statespace",
+    "ss_matrices",
     "check_siso",
     "is_continuous",
     "sample_time",
@@ -161,6 +162,11 @@ def _ss_freqresp(A, B, C, D, x) -> np.ndarray:
         solved = np.linalg.solve(pencil, np.broadcast_to(B, (xs.size,) + B.shape))
         out[start : start + chunk] += C @ solved
     return out
+
+
+def ss_matrices(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B, C, D) of a state-space system as float arrays."""
+    return tuple(np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
 
 
 def poles(sys) -> np.ndarray:

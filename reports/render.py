@@ -208,16 +208,10 @@ def render_figures(document: Document, map: Callable[..., Iterable] | None = Non
     ``map`` runs the jobs if given (e.g. a pool's ``map``); otherwise ``jobs`` processes draw
     them (default: :func:`set_jobs`'s value, else the machine's cores; 1 draws them here).
     """
-    items = [(f.key, f.plot) for f in document.figures]
     if map is not None:
-        return {d.key: d for d in map(_job, items)}
-    jobs = min(jobs or _jobs or os.cpu_count() or 1, len(items))
-    with _frozen_gc():
-        if jobs <= 1 or "fork" not in multiprocessing.get_all_start_methods():
-            return {d.key: d for d in builtins.map(_job, items)}
-        # forked workers start with matplotlib and the builders already imported
-        with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork")) as pool:
-            return {d.key: d for d in pool.map(_job, items, chunksize=max(1, len(items) // (4 * jobs)))}
+        return {d.key: d for d in map(_job, [(f.key, f.plot) for f in document.figures])}
+    with drawn_figures(document, jobs=jobs) as drawings:
+        return dict(drawings)
 
 
 @contextlib.contextmanager
@@ -233,6 +227,7 @@ def drawn_figures(document: Document, *, jobs: int | None = None) -> Iterator[Ma
         if jobs <= 1 or "fork" not in multiprocessing.get_all_start_methods():
             yield {d.key: d for d in builtins.map(_job, items)}
             return
+        # forked workers start with matplotlib and the builders already imported
         pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"))
         try:
             yield _Pending({key: pool.submit(_job, (key, plot)) for key, plot in items})

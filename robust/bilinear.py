@@ -40,7 +40,7 @@ import numpy as np
 import scipy.linalg
 
 from ilcbase.errors import ConfigError, ModelError
-from ilcbase.lti import as_statespace, is_continuous, sample_time
+from ilcbase.lti import as_statespace, is_continuous, sample_time, ss_matrices
 
 from ._realization import tb01id_scaled
 
@@ -66,7 +66,7 @@ def tustin(sys, dt: float, *, prewarp: float | None = None, name: str = "sys") -
         raise ModelError(f"'{name}': expected a continuous-time system to discretize, got dt={sys.dt}")
     dt = _check_dt(dt)
     c = tustin_constant(dt, prewarp)
-    A, B, C, D = _matrices(sys)
+    A, B, C, D = ss_matrices(sys)
     n, s = A.shape[0], np.ones(A.shape[0])
     if n == 0:
         return control.ss([], [], [], D, dt)
@@ -92,7 +92,7 @@ def w_plane(sys, *, name: str = "sys") -> control.StateSpace:
     dt = sample_time(sys)
     if sys.nstates and dt == 0.0:
         raise ModelError(f"'{name}': expected a discrete-time system, got a continuous one")
-    A, B, C, D = _matrices(sys)
+    A, B, C, D = ss_matrices(sys)
     n = A.shape[0]
     if n == 0:
         return control.ss([], [], [], D)
@@ -124,14 +124,10 @@ def _check_dt(dt) -> float:
     return float(dt)
 
 
-def _matrices(sys):
-    return tuple(np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
-
-
 def _scaled_matrices(sys):
     """(A, B, C, D) in TB01ID-scaled coordinates and the scaling s (x = diag(s) x_scaled)."""
     A, B, C, s = tb01id_scaled(sys)
-    return A, B, C, _matrices(sys)[3], s
+    return A, B, C, ss_matrices(sys)[3], s
 
 
 def _singular(M) -> bool:
